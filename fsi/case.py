@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bodies import BodyState, DegreesOfFreedom, RigidBodySpec
 from .config import ConfigError, DomainBounds, SPHParameters
-from .motion import TranslationLaw
+from .motion import PrescribedMotion
 from .particles import NO_GROUP, ParticleKind, ParticleState
 from .terms.eos import density_from_pressure
 
@@ -49,7 +50,9 @@ class Case:
     parameters: SPHParameters
     state: ParticleState
     domain: DomainBounds
-    motions: dict[int, TranslationLaw] = field(default_factory=dict)
+    motions: dict[int, PrescribedMotion] = field(default_factory=dict)
+    bodies: list[RigidBodySpec] = field(default_factory=list)     # free body i owns particle group i
+    statics: list[tuple[str, object]] = field(default_factory=list)   # (name, trimesh) for contact
 
     @property
     def fluid_count(self) -> int:
@@ -61,7 +64,10 @@ class CaseBuilder:
         self.parameters = parameters
         self._chunks: list[tuple[np.ndarray, int, int, np.ndarray]] = []   # (points, kind, group, ghost offsets)
         self._fluid_blocks: list[_FluidBlock] = []
-        self._motions: dict[int, TranslationLaw] = {}
+        self._motions: dict[int, PrescribedMotion] = {}
+        self._bodies: list[RigidBodySpec] = []
+        self._statics: list[tuple[str, object]] = []
+        self._solids: list[object] = []          # meshes that fluid must not overlap
 
     @property
     def dp(self) -> float:
@@ -112,7 +118,7 @@ class CaseBuilder:
         self._chunks.append((wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, 2.0 * (surface - wall)))
         return self
 
-    def add_boundary_block(self, lower, upper, motion: TranslationLaw | None = None) -> int:
+    def add_boundary_block(self, lower, upper, motion: PrescribedMotion | None = None) -> int:
         """A solid block of boundary particles; with a motion law it moves
         (a gate, a paddle). Returns its group index."""
         lower, upper = self._box(lower, upper)
@@ -123,6 +129,82 @@ class CaseBuilder:
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append((points, kind, group, _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
         return group
+
+    def add_fluid_mesh(self, mesh, surface_level_m: float | None = None) -> "CaseBuilder":
+        """Fluid particles filling a closed mesh. surface_level_m, the free
+        surface height for the hydrostatic start, defaults to the mesh top."""
+        from .geometry import fluid_inside
+        points = fluid_inside(mesh, self.dp, self.parameters.dim)
+        self._chunks.append((points, ParticleKind.FLUID, NO_GROUP, np.zeros_like(points)))
+        lower, upper = mesh.bounds.copy()
+        if surface_level_m is not None:
+            upper[2] = surface_level_m
+        self._fluid_blocks.append(_FluidBlock(lower, upper))
+        return self
+
+    def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
+                      name: str = "structure") -> int:
+        """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
+        boundary particles `layers` deep inside its surface (default: a kernel
+        support). Fluid overlapping it is removed at build. Returns its motion
+        group (NO_GROUP when fixed)."""
+        from .geometry import solid_particles
+        points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
+                                        layers if layers is not None else self.parameters.wall_layers, what=name)
+        group = NO_GROUP
+        kind = ParticleKind.FIXED_BOUNDARY
+        if motion is not None:
+            group, kind = len(self._motions), ParticleKind.MOVING_BOUNDARY
+            self._motions[group] = motion
+        self._chunks.append((points, kind, group, ghost))
+        self._solids.append(mesh)
+        self._statics.append((name, mesh))
+        return group
+
+    def add_body(self, name: str, mesh, density_kg_m3: float | None = None, mass_kg: float | None = None,
+                 velocity_m_s=(0.0, 0.0, 0.0), angular_velocity_rad_s=(0.0, 0.0, 0.0),
+                 dofs: DegreesOfFreedom | None = None, layers: int | None = None, filled: bool = False,
+                 friction: float = 0.5, restitution: float = 0.0) -> int:
+        """A free rigid body moved by the fluid, from a closed trimesh mesh where
+        it stands at t = 0: mass properties from trimesh for the given density
+        or mass (per metre of depth in 2D), boundary particles a kernel
+        support deep (or `filled`). In 2D the body is kept in the x-z plane
+        whatever `dofs` says. Returns the body index."""
+        from .geometry import mass_properties, solid_particles
+        dim = self.parameters.dim
+        if any(spec.name == name for spec in self._bodies):
+            raise ConfigError(f"two bodies are named {name!r}")
+        mass = mass_properties(mesh, dim, density_kg_m3, mass_kg, what=f"body {name!r}")
+        dofs = dofs or DegreesOfFreedom()
+        if dim == 2:
+            dofs = dofs.restricted_to_plane()
+            velocity_m_s = (velocity_m_s[0], 0.0, velocity_m_s[2])
+            angular_velocity_rad_s = (0.0, angular_velocity_rad_s[1], 0.0)
+        layers = None if filled else (layers if layers is not None else self.parameters.wall_layers)
+        points, ghost = solid_particles(mesh, self.dp, dim, layers, what=f"body {name!r}")
+        index = len(self._bodies)
+        self._bodies.append(RigidBodySpec(
+            name=name, mass=mass, dofs=dofs, geometry=mesh, friction=friction, restitution=restitution,
+            initial_state=BodyState(mass.centre_of_mass_m, linear_velocity_m_s=velocity_m_s,
+                                    angular_velocity_rad_s=angular_velocity_rad_s)))
+        self._chunks.append((points, ParticleKind.BODY_BOUNDARY, index, ghost))
+        self._solids.append(mesh)
+        return index
+
+    def _remove_fluid_in_solids(self) -> None:
+        """Fluid lattice points inside a solid or closer than dp/2 to it would
+        sit on its particles: drop them."""
+        if not self._solids:
+            return
+        from .geometry import overlapping
+        clearance = 0.45 * self.dp
+        for i, (points, kind, group, ghost) in enumerate(self._chunks):
+            if kind != ParticleKind.FLUID:
+                continue
+            keep = np.ones(len(points), dtype=bool)
+            for mesh in self._solids:
+                keep &= ~overlapping(mesh, points, clearance)
+            self._chunks[i] = (points[keep], kind, group, ghost[keep])
 
     def _hydrostatic_pressure(self, points: np.ndarray, kind: int) -> np.ndarray:
         """p = rho0 |g| (surface - z) under each fluid block's surface; a
@@ -143,6 +225,7 @@ class CaseBuilder:
 
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
+        self._remove_fluid_in_solids()
         if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
         positions, kinds, groups, densities, ghosts = [], [], [], [], []
@@ -162,7 +245,8 @@ class CaseBuilder:
                                           np.concatenate(ghosts))
         if domain is None:
             domain = default_domain(position, p.support_radius_m)
-        return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions))
+        return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
+                    bodies=list(self._bodies), statics=list(self._statics))
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:

@@ -61,3 +61,17 @@ def remove_escaped_fluid(state: ParticleState, domain: DomainBounds | None) -> i
     if count:
         state.keep(~escaped)
     return count
+
+
+def check_bodies(names, states, domain: DomainBounds, step: int, time_s: float) -> None:
+    """A body whose state is not finite, or whose centre of mass has left the
+    domain, ends the run (its particles would be lost with it)."""
+    lower = np.asarray(domain.lower_m)
+    upper = np.asarray(domain.upper_m)
+    for name, state in zip(names, states):
+        values = np.concatenate([state.position_m, state.orientation_wxyz, state.linear_velocity_m_s,
+                                 state.angular_velocity_rad_s])
+        if not np.all(np.isfinite(values)):
+            raise SimulationBlowUp(f"body {name!r} has a non-finite state", step, time_s)
+        if np.any(state.position_m < lower) or np.any(state.position_m > upper):
+            raise SimulationBlowUp(f"body {name!r} left the domain at {state.position_m.tolist()} m", step, time_s)

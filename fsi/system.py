@@ -1,6 +1,13 @@
 """The simulation loop: one `step()` is the pipeline
-neighbours -> fluid rates -> time step -> boundary kinematics -> integrate
--> filters -> guards -> output."""
+neighbours -> fluid rates (and boundary forces) -> time step -> integrate
+fluid -> body wrenches -> backend step -> boundary kinematics -> filters ->
+guards.
+
+The body wrench is taken from the last rates the fluid update used: those at
+t for Verlet, at t + dt/2 for symplectic, whose midpoint evaluation sees free
+bodies still at their pose at t (prescribed groups at t + dt/2), an
+O(V dt / 2) offset, far below dp. Either way fluid and bodies receive equal
+and opposite impulses."""
 from __future__ import annotations
 
 import time as wallclock
@@ -9,9 +16,11 @@ from dataclasses import dataclass, field
 
 from .case import Case
 from .config import GuardLimits, RunControl, WallTreatment
-from .guards import SimulationBlowUp, check_state, check_time_step, remove_escaped_fluid
+from .guards import SimulationBlowUp, check_bodies, check_state, check_time_step, remove_escaped_fluid
 from .integrators import make_integrator
-from .motion import place_moving_boundaries
+from .backends import DEFAULT_BACKEND, make_adapter
+from .bodies import RigidBodyAdapter
+from .coupling import BodyCoupling
 from .neighbors import CellList
 from .particles import ParticleState
 from .rates import FluidRates, Rates
@@ -51,7 +60,9 @@ class Simulation:
     #: physical reordering by cell, for memory locality in the pair loops
     reorder_every_steps = 20
 
-    def __init__(self, case: Case, guards: GuardLimits | None = None):
+    def __init__(self, case: Case, guards: GuardLimits | None = None, adapter: RigidBodyAdapter | str | None = None):
+        """adapter: a backend instance or name for the case's free bodies
+        (default: the built-in one, when the case has bodies)."""
         self.case = case
         self.parameters = case.parameters
         self.state: ParticleState = case.state
@@ -65,7 +76,10 @@ class Simulation:
         self.timings = StepTimings()
         self.cells: CellList | None = None
         self.rates: Rates | None = None
-        place_moving_boundaries(self.state, case.motions, 0.0)
+        if isinstance(adapter, str) or (adapter is None and (case.bodies or case.statics)):
+            adapter = make_adapter(adapter or DEFAULT_BACKEND, gravity_m_s2=self.parameters.gravity_m_s2)
+        self.coupling = BodyCoupling(case, adapter)
+        self.coupling.place_boundaries(self.state, 0.0)
 
     # -- the pipeline -------------------------------------------------------
     def step(self) -> float:
@@ -75,7 +89,10 @@ class Simulation:
         dt = stable_time_step(self.parameters, self.state, rates)           # CFL / force / viscous
         check_time_step(dt, self.guards, self.step_count, self.time_s)
         self._timed("integration", self.integrator.advance, self.state, rates, self.time_s, dt, self.evaluate)
-        place_moving_boundaries(self.state, self.case.motions, self.time_s + dt)   # boundary kinematics
+        # body wrenches from the rates the fluid update used last (t, or t + dt/2
+        # for symplectic), so body and fluid get equal and opposite impulses
+        self._timed("coupling", self.coupling.send_forces, self.state, self.rates.acceleration, dt)  # Eq. 14, backend
+        self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
         self._filter_density()                                              # Shepard every M steps
         self.time_s += dt
         self.step_count += 1
@@ -85,7 +102,7 @@ class Simulation:
 
     def evaluate(self, state: ParticleState, time_s: float) -> Rates:
         """Neighbour search and all pair terms for `state` at `time_s`."""
-        place_moving_boundaries(state, self.case.motions, time_s)
+        self.coupling.place_boundaries(state, time_s)
         self._timed("neighbours", self._update_neighbours, state)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
             self._timed("fluid_forces", apply_mdbc, state, self.cells, self.fluid_rates.constants, self.parameters.dim)
@@ -122,6 +139,9 @@ class Simulation:
             self.cells = self.rates = None     # indices have changed
         check_state(self.state, self.parameters.reference_density_kg_m3, self.guards,
                     self.step_count, self.time_s)
+        if self.coupling.body_count:
+            check_bodies([s.name for s in self.coupling.specs], self.coupling.body_states(), self.case.domain,
+                         self.step_count, self.time_s)
 
     def _timed(self, phase: str, function, *args):
         start = wallclock.perf_counter()

@@ -28,7 +28,7 @@ def test_piston_follows_its_law_and_pushes_the_water():
     piston = (s.kind == ParticleKind.MOVING_BOUNDARY) & (s.group == group)
     assert piston.sum() == 5 * 20
     np.testing.assert_allclose(s.position[piston] - s.reference_position[piston],
-                               np.broadcast_to(law.displacement(simulation.time_s), (piston.sum(), 3)), atol=1e-12)
+                               np.broadcast_to(law.state(simulation.time_s).position_m, (piston.sum(), 3)), atol=1e-12)
     np.testing.assert_allclose(s.velocity[piston], np.broadcast_to([0.3, 0, 0], (piston.sum(), 3)))
     # the water next to the piston moves with it
     near = s.fluid & (s.position[:, 0] < 0.1)
@@ -38,4 +38,4 @@ def test_piston_follows_its_law_and_pushes_the_water():
 def test_tabulated_motion_gives_its_derivative():
     law = TabulatedTranslation(lambda t: np.array([0.05 * np.sin(3.0 * t), 0.0, 0.0]))
     for t in (0.0, 0.3, 1.1):
-        assert law.velocity(t)[0] == pytest.approx(0.15 * np.cos(3.0 * t), rel=1e-6)
+        assert law.state(t).linear_velocity_m_s[0] == pytest.approx(0.15 * np.cos(3.0 * t), rel=1e-6)

@@ -1,0 +1,111 @@
+"""Fluid-body coupling (seed Eqs. 12-15), as two calls in the Chrono::FSI
+manner: fluid forces to the solids, solid states to the fluid.
+
+Fluid forces to the solids. The rate pass gives each body particle k the force
+per unit mass f_k that its fluid neighbours exert on it (Eq. 12), computed
+with the same symmetric pair term that acts on the fluid (Eq. 13: action =
+reaction, so the fluid feels the body). The body's fluid wrench is
+    F = sum_k m_k f_k,   T = sum_k (r_k - R0) x m_k f_k          (Eq. 14)
+in the world frame, at and about the centre of mass R0. Gravity on the body's
+own mass is the backend's business.
+
+Solid states to the fluid. After the backend steps, every particle of a body
+is put back on the body exactly,
+    r_k = R0 + R(q) r_k^body,   u_k = V + Omega x (r_k - R0)     (Eq. 15)
+with r_k^body its offset from the centre of mass at t = 0, so positions never
+drift. Groups with a prescribed motion follow the same kinematics.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .bodies import BodyState, RigidBodyAdapter, Wrench
+from .particles import ParticleKind, ParticleState
+from .rotation import to_matrix
+
+
+def place_rigid_group(state: ParticleState, members: np.ndarray, reference_at_start: np.ndarray,
+                      body: BodyState, turn: np.ndarray | None = None) -> None:
+    """Eq. 15 for the particles `members` of one rigid group. `turn`, the
+    rotation since the last placement, carries the ghost offsets (mDBC) along."""
+    rotation = to_matrix(body.orientation_wxyz)
+    arm = (state.reference_position[members] - reference_at_start) @ rotation.T
+    state.position[members] = body.position_m + arm
+    state.velocity[members] = body.linear_velocity_m_s + np.cross(body.angular_velocity_rad_s, arm)
+    if turn is not None:
+        state.ghost_offset[members] = state.ghost_offset[members] @ turn.T
+
+
+def fluid_wrenches(state: ParticleState, acceleration: np.ndarray, centres_of_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 14 for every body at once: (forces (B, 3) N, torques (B, 3) N m),
+    world frame, about each body's centre of mass; per metre of depth in 2D."""
+    count = len(centres_of_mass)
+    on_body = state.kind == ParticleKind.BODY_BOUNDARY
+    body_of = state.group[on_body]
+    force = state.mass[on_body, None] * acceleration[on_body]
+    torque = np.cross(state.position[on_body] - centres_of_mass[body_of], force)
+    forces = np.stack([np.bincount(body_of, force[:, d], minlength=count) for d in range(3)], axis=1)
+    torques = np.stack([np.bincount(body_of, torque[:, d], minlength=count) for d in range(3)], axis=1)
+    return forces, torques
+
+
+class BodyCoupling:
+    """Owns the link between the particles of a case and a rigid-body backend.
+
+    Particle groups: BODY_BOUNDARY particles of group i belong to free body i
+    (registered with the backend in case order); MOVING_BOUNDARY particles of
+    group g follow the prescribed motion case.motions[g]."""
+
+    def __init__(self, case, adapter: RigidBodyAdapter | None):
+        self.specs = list(case.bodies)
+        self.motions = dict(case.motions)
+        self.adapter = adapter
+        if self.specs and adapter is None:
+            raise ValueError("a case with free bodies needs a rigid-body adapter")
+        for spec in self.specs:
+            adapter.add_body(spec)
+        for name, geometry in case.statics:
+            if adapter is not None:
+                adapter.add_static(name, geometry)
+        self._centre_at_start = np.array([s.mass.centre_of_mass_m for s in self.specs]).reshape(-1, 3)
+        self._orientation = {("body", i): s.initial_state.orientation_wxyz for i, s in enumerate(self.specs)}
+        self.last_forces = np.zeros((len(self.specs), 3))
+        self.last_torques = np.zeros((len(self.specs), 3))
+
+    @property
+    def body_count(self) -> int:
+        return len(self.specs)
+
+    def body_states(self) -> list[BodyState]:
+        return [self.adapter.state(i) for i in range(self.body_count)]
+
+    # -- fluid forces to the solids --------------------------------------------
+    def send_forces(self, state: ParticleState, acceleration: np.ndarray, dt: float) -> None:
+        """Eq. 14 wrenches to the backend, then the backend's step over dt."""
+        if not self.body_count:
+            return
+        centres = np.array([s.position_m for s in self.body_states()])
+        self.last_forces, self.last_torques = fluid_wrenches(state, acceleration, centres)
+        for i in range(self.body_count):
+            self.adapter.apply_wrench(i, Wrench(self.last_forces[i], self.last_torques[i]))
+        self.adapter.step(dt)
+
+    # -- solid states to the fluid ---------------------------------------------
+    def place_boundaries(self, state: ParticleState, time_s: float) -> None:
+        """Eq. 15: body particles at the backend's current poses, prescribed
+        groups at their pose for time t."""
+        for group, motion in self.motions.items():
+            members = (state.kind == ParticleKind.MOVING_BOUNDARY) & (state.group == group)
+            self._place(state, members, ("motion", group), np.asarray(motion.reference_point_m, dtype=float),
+                        motion.state(time_s))
+        for i, body in enumerate(self.body_states()):
+            members = (state.kind == ParticleKind.BODY_BOUNDARY) & (state.group == i)
+            self._place(state, members, ("body", i), self._centre_at_start[i], body)
+
+    def _place(self, state, members, key, reference_at_start, body: BodyState) -> None:
+        previous = self._orientation.get(key)
+        turn = None
+        if previous is not None and not np.array_equal(previous, body.orientation_wxyz):
+            turn = to_matrix(body.orientation_wxyz) @ to_matrix(previous).T
+        self._orientation[key] = body.orientation_wxyz
+        place_rigid_group(state, members, reference_at_start, body, turn)

@@ -1,0 +1,191 @@
+"""Geometry with trimesh: meshes in, particles and mass properties out.
+
+A 2D run (x-z plane) takes a body as a prism along y, cut at y = 0: its
+particles are the lattice points of that section, and its mass properties
+are the prism's divided by its depth, so per metre of depth. The helpers
+`box_prism` and `cylinder_prism` make such prisms; they are deep compared to
+their section so that the closest surface point of a section point is never
+on an end cap.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .bodies import MassProperties
+from .config import ConfigError
+
+try:
+    import trimesh
+except ImportError as error:      # pragma: no cover - trimesh is a hard dependency
+    raise ImportError("fsi.geometry needs trimesh: pip install trimesh") from error
+
+
+def load_mesh(path) -> "trimesh.Trimesh":
+    """An STL/OBJ/PLY... file as one triangle mesh; a clear error for a missing,
+    unreadable or empty file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"mesh file {str(path)!r} does not exist")
+    try:
+        loaded = trimesh.load(path, force="mesh")
+    except Exception as error:     # trimesh raises many types for bad files
+        raise ConfigError(f"mesh file {str(path)!r} could not be read: {error}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise ConfigError(f"mesh file {str(path)!r} holds no triangles")
+    return loaded
+
+
+def _prism_depth(*section_sizes: float) -> float:
+    return 4.0 * max(section_sizes)
+
+
+def box_prism(width_m: float, height_m: float, centre_m=(0.0, 0.0, 0.0)) -> "trimesh.Trimesh":
+    """A rectangle of width (x) by height (z) as a 2D body: a prism along y."""
+    _positive(width=width_m, height=height_m)
+    mesh = trimesh.creation.box(extents=(width_m, _prism_depth(width_m, height_m), height_m))
+    mesh.apply_translation(np.asarray(centre_m, dtype=float))
+    return mesh
+
+
+def cylinder_prism(diameter_m: float, centre_m=(0.0, 0.0, 0.0), sections: int = 256) -> "trimesh.Trimesh":
+    """A circle of the given diameter in the x-z plane as a 2D body: a cylinder along y."""
+    _positive(diameter=diameter_m)
+    mesh = trimesh.creation.cylinder(radius=0.5 * diameter_m, height=_prism_depth(diameter_m), sections=sections)
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0]))
+    mesh.apply_translation(np.asarray(centre_m, dtype=float))
+    return mesh
+
+
+def _positive(**values: float) -> None:
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{name} must be positive, got {value!r}")
+
+
+def require_volume(mesh, what: str = "mesh") -> None:
+    """A mesh that must enclose a volume: watertight, consistently wound, positive volume."""
+    if not mesh.is_watertight:
+        raise ConfigError(f"{what} is not watertight (it has holes or open edges), so it encloses no volume; "
+                          "repair it (e.g. trimesh.repair.fill_holes) or close it in the CAD tool")
+    if not mesh.is_winding_consistent or mesh.volume <= 0:
+        raise ConfigError(f"{what} has inconsistent or inverted face winding (volume {mesh.volume:.3g}); "
+                          "fix its normals (trimesh.repair.fix_normals)")
+
+
+def section_depth_2d(mesh, what: str = "mesh") -> float:
+    """Depth along y of a mesh used as a 2D body; checks it is a prism along y
+    that crosses y = 0 and is deep enough for its section."""
+    (x0, y0, z0), (x1, y1, z1) = mesh.bounds
+    depth = y1 - y0
+    if not (y0 < 0.0 < y1):
+        raise ConfigError(f"{what} does not cross the plane y = 0 that a 2D run lives in")
+    if depth < 2.0 * max(x1 - x0, z1 - z0):
+        raise ConfigError(f"{what} is {depth:.3g} m deep along y but {max(x1 - x0, z1 - z0):.3g} m across: "
+                          "a 2D body is a prism along y at least twice as deep as it is wide "
+                          "(use fsi.geometry.box_prism / cylinder_prism)")
+    section = mesh.section(plane_origin=[0.0, 0.0, 0.0], plane_normal=[0.0, 1.0, 0.0])
+    area = section.to_2D()[0].area if section is not None else 0.0
+    if not math.isclose(area * depth, mesh.volume, rel_tol=0.01):
+        raise ConfigError(f"{what} is not a prism along y: section area x depth = {area * depth:.4g} m^3 "
+                          f"but volume = {mesh.volume:.4g} m^3")
+    return depth
+
+
+def mass_properties(mesh, dim: int, density_kg_m3: float | None = None, mass_kg: float | None = None,
+                    what: str = "body") -> MassProperties:
+    """Mass, centre of mass and inertia about it (world axes) of a solid of
+    uniform density; give the density or the total mass. In 2D per metre of depth."""
+    if (density_kg_m3 is None) == (mass_kg is None):
+        raise ConfigError(f"{what}: give exactly one of density_kg_m3 and mass_kg")
+    require_volume(mesh, what)
+    depth = section_depth_2d(mesh, what) if dim == 2 else 1.0
+    volume = mesh.volume / depth
+    if density_kg_m3 is None:
+        _positive(mass_kg=mass_kg)
+        density_kg_m3 = mass_kg / volume
+    _positive(density_kg_m3=density_kg_m3)
+    properties = mesh.mass_properties      # for unit density
+    centre = np.array(properties["center_mass"], dtype=float)
+    inertia = np.array(properties["inertia"], dtype=float) * density_kg_m3 / depth
+    if dim == 2:
+        centre[1] = 0.0
+        inertia[0, 1] = inertia[1, 0] = inertia[1, 2] = inertia[2, 1] = 0.0
+    return MassProperties(mass_kg=density_kg_m3 * volume, centre_of_mass_m=centre, inertia_kg_m2=inertia)
+
+
+def lattice_points(lower, upper, dp: float, dim: int, origin=None) -> np.ndarray:
+    """(M, 3) lattice points origin + (k + 1/2) dp inside the box [lower, upper]
+    (y = 0 in 2D)."""
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    origin = lower if origin is None else np.asarray(origin, dtype=float)
+    axes = []
+    for d in range(3):
+        if dim == 2 and d == 1:
+            axes.append(np.zeros(1))
+            continue
+        first = math.floor((lower[d] - origin[d]) / dp) - 1
+        last = math.ceil((upper[d] - origin[d]) / dp) + 1
+        values = origin[d] + (np.arange(first, last) + 0.5) * dp
+        axes.append(values[(values >= lower[d]) & (values <= upper[d])])
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def signed_distance(mesh, points: np.ndarray) -> np.ndarray:
+    """Distance [m] from each point to the surface, positive inside."""
+    if len(points) == 0:
+        return np.zeros(0)
+    return trimesh.proximity.signed_distance(mesh, points)
+
+
+def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
+                    what: str = "body") -> tuple[np.ndarray, np.ndarray]:
+    """Boundary particles of a solid: the lattice points inside the mesh within
+    `layers` dp of its surface (all of them when layers is None), and each
+    one's ghost offset (to its mirror image through the nearest surface point,
+    for mDBC). Returns (points (M, 3), ghost_offsets (M, 3))."""
+    require_volume(mesh, what)
+    if dim == 2:
+        section_depth_2d(mesh, what)
+    lower, upper = mesh.bounds
+    candidates = lattice_points(lower, upper, dp, dim, origin)
+    inside = candidates[mesh.contains(candidates)] if len(candidates) else candidates
+    if len(inside) == 0:
+        raise ConfigError(f"{what} is thinner than dp = {dp} m: no lattice point lies inside it")
+    closest, distance, _ = trimesh.proximity.closest_point(mesh, inside)
+    keep = np.ones(len(inside), dtype=bool) if layers is None else distance < layers * dp
+    points = inside[keep]
+    ghost = 2.0 * (closest[keep] - points)
+    if dim == 2:
+        ghost[:, 1] = 0.0
+    return points, ghost
+
+
+def fluid_inside(mesh, dp: float, dim: int, origin=None, what: str = "fluid volume") -> np.ndarray:
+    """Fluid particles filling a closed mesh: the lattice points inside it."""
+    require_volume(mesh, what)
+    if dim == 2:
+        section_depth_2d(mesh, what)
+    lower, upper = mesh.bounds
+    candidates = lattice_points(lower, upper, dp, dim, origin)
+    points = candidates[mesh.contains(candidates)]
+    if len(points) == 0:
+        raise ConfigError(f"{what} is thinner than dp = {dp} m: no lattice point lies inside it")
+    return points
+
+
+def overlapping(mesh, points: np.ndarray, clearance_m: float) -> np.ndarray:
+    """Mask of the points inside the mesh or closer than `clearance_m` to it
+    (fluid there would sit on the body's particles)."""
+    result = np.zeros(len(points), dtype=bool)
+    lower, upper = mesh.bounds
+    near = np.all((points >= lower - clearance_m) & (points <= upper + clearance_m), axis=1)
+    candidates = np.flatnonzero(near)
+    if len(candidates):
+        result[candidates] = signed_distance(mesh, points[candidates]) > -clearance_m
+    return result
+
