@@ -203,7 +203,7 @@ class CaseBuilder:
                 continue
             keep = np.ones(len(points), dtype=bool)
             for mesh in self._solids:
-                keep &= ~overlapping(mesh, points, clearance)
+                keep &= ~overlapping(mesh, points, clearance, self.parameters.dim)
             self._chunks[i] = (points[keep], kind, group, ghost[keep])
 
     def _hydrostatic_pressure(self, points: np.ndarray, kind: int) -> np.ndarray:

@@ -71,6 +71,21 @@ class BodyCoupling:
         self._orientation = {("body", i): s.initial_state.orientation_wxyz for i, s in enumerate(self.specs)}
         self.last_forces = np.zeros((len(self.specs), 3))
         self.last_torques = np.zeros((len(self.specs), 3))
+        self._indexed_group: np.ndarray | None = None    # the group array the index below was built from
+        self._members: dict[tuple[int, int], np.ndarray] = {}
+
+    def _group_members(self, state: ParticleState) -> dict[tuple[int, int], np.ndarray]:
+        """(kind, group) -> particle indices; rebuilt only when the particles
+        have been reordered or removed (the state then holds new arrays)."""
+        if self._indexed_group is not state.group:
+            self._members = {}
+            for kind in (ParticleKind.MOVING_BOUNDARY, ParticleKind.BODY_BOUNDARY):
+                rigid = np.flatnonzero(state.kind == kind)
+                groups = state.group[rigid]
+                for group in np.unique(groups):
+                    self._members[(int(kind), int(group))] = rigid[groups == group]
+            self._indexed_group = state.group
+        return self._members
 
     @property
     def body_count(self) -> int:
@@ -94,13 +109,14 @@ class BodyCoupling:
     def place_boundaries(self, state: ParticleState, time_s: float) -> None:
         """Eq. 15: body particles at the backend's current poses, prescribed
         groups at their pose for time t."""
+        members = self._group_members(state)
+        none = np.zeros(0, dtype=np.int64)
         for group, motion in self.motions.items():
-            members = (state.kind == ParticleKind.MOVING_BOUNDARY) & (state.group == group)
-            self._place(state, members, ("motion", group), np.asarray(motion.reference_point_m, dtype=float),
-                        motion.state(time_s))
+            self._place(state, members.get((int(ParticleKind.MOVING_BOUNDARY), group), none), ("motion", group),
+                        np.asarray(motion.reference_point_m, dtype=float), motion.state(time_s))
         for i, body in enumerate(self.body_states()):
-            members = (state.kind == ParticleKind.BODY_BOUNDARY) & (state.group == i)
-            self._place(state, members, ("body", i), self._centre_at_start[i], body)
+            self._place(state, members.get((int(ParticleKind.BODY_BOUNDARY), i), none), ("body", i),
+                        self._centre_at_start[i], body)
 
     def _place(self, state, members, key, reference_at_start, body: BodyState) -> None:
         previous = self._orientation.get(key)

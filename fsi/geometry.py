@@ -142,15 +142,37 @@ def signed_distance(mesh, points: np.ndarray) -> np.ndarray:
     return trimesh.proximity.signed_distance(mesh, points)
 
 
+def section_polygon(mesh, what: str = "mesh"):
+    """The y = 0 section of a 2D body's prism as a shapely polygon in (x, z)."""
+    import shapely
+    section_depth_2d(mesh, what)
+    section = mesh.section(plane_origin=[0.0, 0.0, 0.0], plane_normal=[0.0, 1.0, 0.0])
+    polygon = shapely.Polygon()
+    for curve in section.discrete:
+        # nested closed curves alternate between outline and hole
+        polygon = polygon.symmetric_difference(shapely.Polygon(curve[:, [0, 2]]))
+    return polygon
+
+
 def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
                     what: str = "body") -> tuple[np.ndarray, np.ndarray]:
-    """Boundary particles of a solid: the lattice points inside the mesh within
-    `layers` dp of its surface (all of them when layers is None), and each
-    one's ghost offset (to its mirror image through the nearest surface point,
-    for mDBC). Returns (points (M, 3), ghost_offsets (M, 3))."""
+    """Boundary particles of a solid, `layers` dp deep inside its surface (the
+    whole solid when layers is None), and each one's ghost offset (to its
+    mirror image through the nearest surface point, for mDBC).
+
+    2D: on curves offset (k + 1/2) dp inside the section outline, spaced dp
+    along each curve, so a curved body's particle surface lies where its
+    outline is (a lattice would put some particles almost on the outline and
+    so make the body look bigger). For a rectangle of whole-dp sides this is
+    the lattice. 3D: the lattice points inside the mesh.
+    Returns (points (M, 3), ghost_offsets (M, 3))."""
     require_volume(mesh, what)
     if dim == 2:
-        section_depth_2d(mesh, what)
+        points = _offset_curve_points(section_polygon(mesh, what), dp, layers)
+        if len(points) == 0:
+            raise ConfigError(f"{what} is thinner than dp = {dp} m: no particle fits inside it")
+        closest = _closest_on_outline(section_polygon(mesh, what), points)
+        return points, 2.0 * (closest - points)
     lower, upper = mesh.bounds
     candidates = lattice_points(lower, upper, dp, dim, origin)
     inside = candidates[mesh.contains(candidates)] if len(candidates) else candidates
@@ -159,10 +181,34 @@ def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
     closest, distance, _ = trimesh.proximity.closest_point(mesh, inside)
     keep = np.ones(len(inside), dtype=bool) if layers is None else distance < layers * dp
     points = inside[keep]
-    ghost = 2.0 * (closest[keep] - points)
-    if dim == 2:
-        ghost[:, 1] = 0.0
-    return points, ghost
+    return points, 2.0 * (closest[keep] - points)
+
+
+def _offset_curve_points(polygon, dp: float, layers: int | None) -> np.ndarray:
+    import shapely
+    rows = []
+    k = 0
+    while layers is None or k < layers:
+        offset = polygon.buffer(-(k + 0.5) * dp, join_style="mitre", mitre_limit=10.0)
+        if offset.is_empty:
+            break
+        for part in getattr(offset, "geoms", [offset]):
+            for ring in [part.exterior, *part.interiors]:
+                count = int(round(ring.length / dp))
+                if count < 1:
+                    continue
+                where = shapely.line_interpolate_point(ring, np.arange(count) * ring.length / count)
+                xz = shapely.get_coordinates(where)
+                rows.append(np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]]))
+        k += 1
+    return np.concatenate(rows) if rows else np.zeros((0, 3))
+
+
+def _closest_on_outline(polygon, points: np.ndarray) -> np.ndarray:
+    import shapely
+    lines = shapely.shortest_line(shapely.points(points[:, 0], points[:, 2]), polygon.boundary)
+    ends = shapely.get_coordinates(shapely.get_point(lines, 1))
+    return np.column_stack([ends[:, 0], np.zeros(len(ends)), ends[:, 1]])
 
 
 def fluid_inside(mesh, dp: float, dim: int, origin=None, what: str = "fluid volume") -> np.ndarray:
@@ -178,14 +224,18 @@ def fluid_inside(mesh, dp: float, dim: int, origin=None, what: str = "fluid volu
     return points
 
 
-def overlapping(mesh, points: np.ndarray, clearance_m: float) -> np.ndarray:
-    """Mask of the points inside the mesh or closer than `clearance_m` to it
-    (fluid there would sit on the body's particles)."""
+def overlapping(mesh, points: np.ndarray, clearance_m: float, dim: int = 3) -> np.ndarray:
+    """Mask of the points inside the solid or closer than `clearance_m` to it
+    (fluid there would sit on the solid's particles)."""
     result = np.zeros(len(points), dtype=bool)
     lower, upper = mesh.bounds
-    near = np.all((points >= lower - clearance_m) & (points <= upper + clearance_m), axis=1)
-    candidates = np.flatnonzero(near)
-    if len(candidates):
-        result[candidates] = signed_distance(mesh, points[candidates]) > -clearance_m
+    near = np.flatnonzero(np.all((points >= lower - clearance_m) & (points <= upper + clearance_m), axis=1))
+    if len(near) == 0:
+        return result
+    if dim == 2:
+        import shapely
+        polygon = section_polygon(mesh)
+        result[near] = shapely.distance(polygon, shapely.points(points[near][:, 0], points[near][:, 2])) < clearance_m
+    else:
+        result[near] = signed_distance(mesh, points[near]) > -clearance_m
     return result
-

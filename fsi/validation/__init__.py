@@ -4,10 +4,11 @@ from __future__ import annotations
 from .common import ValidationCase, ValidationResult
 from .dambreak2d import DamBreak2D
 from .dambreak3d import DamBreak3D
+from .floating_box2d import FloatingBox2D
 from .hydrostatic import Hydrostatic, HydrostaticConfig
 from .lobovsky2d import Lobovsky2D
 
-__all__ = ["CASES", "DamBreak2D", "DamBreak3D", "Hydrostatic", "HydrostaticConfig", "Lobovsky2D",
+__all__ = ["CASES", "DamBreak2D", "DamBreak3D", "FloatingBox2D", "Hydrostatic", "HydrostaticConfig", "Lobovsky2D",
            "ValidationCase", "ValidationResult", "get_case"]
 
 CASES = {
@@ -16,6 +17,7 @@ CASES = {
     "hydrostatic3d": lambda **scheme: Hydrostatic(HydrostaticConfig(dim=3, end_time_s=5.0), **scheme),
     "lobovsky2d": Lobovsky2D,
     "dambreak3d": DamBreak3D,
+    "floating_box2d": FloatingBox2D,
 }
 
 

@@ -1,0 +1,142 @@
+"""A 2D box of relative density 0.5 released in still water, free in heave
+only (the draft is the question; a face-up box of this density is only
+stable for width > 1.22 height, and locking rotation removes the doubt).
+
+It starts with a draft of `release_draft_fraction` x its height and heaves
+about its equilibrium until radiation and viscosity damp it out.
+
+draft_error       = |draft_sim - (rho_body / rho_water) H| / ((rho_body / rho_water) H),
+                    draft_sim = mean water level - mean box bottom over the last
+                    `judge_window_s`; the water level is read by two gauges
+                    halfway between the box and the side walls (highest fluid
+                    particle centre + dp/2).
+heave_period_s    = mean spacing of successive downward crossings of the mean
+                    position, against the hydrostatic estimate
+                    T = 2 pi sqrt((m + m_a) / (rho g B)) with the 2D heave added
+                    mass of a floating rectangle in its high-frequency limit,
+                    m_a = rho pi B^2 / 8 (half the flat-plate value rho pi (B/2)^2).
+                    Reported, not judged: the 2D added mass depends on frequency.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..case import Case, CaseBuilder
+from ..config import SPHParameters
+from ..geometry import box_prism
+from ..bodies import DegreesOfFreedom
+from .common import Recorder, ValidationCase
+
+
+@dataclass(frozen=True)
+class FloatingBox2DConfig:
+    box_width_m: float = 0.2              # B (x)
+    box_height_m: float = 0.1             # H (z)
+    box_density_kg_m3: float = 500.0
+    water_depth_m: float = 0.25           # still-water depth before the box goes in
+    tank_length_m: float = 1.2
+    release_draft_fraction: float = 0.4   # starting draft / H (equilibrium 0.5)
+    viscosity_alpha: float = 0.1
+    gravity_m_s2: float = 9.81
+    end_time_s: float = 4.0
+    judge_window_s: float = 1.5
+
+
+class FloatingBox2D(ValidationCase):
+    name = "floating_box2d"
+    dim = 2
+    description = "2D box of density 500 kg/m^3 released in still water: equilibrium draft and heave period"
+
+    def __init__(self, config: FloatingBox2DConfig = FloatingBox2DConfig(), **scheme):
+        self.config = config
+        self.scheme = scheme
+
+    def default_dp(self) -> float:
+        return self.config.box_height_m / 20
+
+    def build(self, dp: float) -> Case:
+        c = self.config
+        parameters = SPHParameters(dim=2, particle_spacing_m=dp,
+                                   # still water: 10 x the long-wave speed sqrt(g d) bounds any flow
+                                   sound_speed_m_s=10 * math.sqrt(2 * c.gravity_m_s2 * c.water_depth_m),
+                                   artificial_viscosity_alpha=c.viscosity_alpha,
+                                   gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2), **self.scheme)
+        builder = CaseBuilder(parameters)
+        depth = round(c.water_depth_m / dp) * dp
+        builder.add_fluid_block((0, 0, 0), (c.tank_length_m, 0, depth))
+        builder.add_tank((0, 0, 0), (c.tank_length_m, 0, depth + 2 * c.box_height_m))
+        bottom = depth - c.release_draft_fraction * c.box_height_m
+        centre = (0.5 * c.tank_length_m, 0.0, bottom + 0.5 * c.box_height_m)
+        builder.add_body("box", box_prism(c.box_width_m, c.box_height_m, centre),
+                         density_kg_m3=c.box_density_kg_m3, dofs=DegreesOfFreedom.heave_only())
+        return builder.build(self.name)
+
+    def end_time_s(self) -> float:
+        return self.config.end_time_s
+
+    def recorder(self, case: Case) -> Recorder:
+        c = self.config
+        dp = case.parameters.particle_spacing_m
+        gauges = [0.25 * (c.tank_length_m - c.box_width_m), c.tank_length_m - 0.25 * (c.tank_length_m - c.box_width_m)]
+
+        def measure(simulation):
+            state = simulation.state
+            fluid = state.fluid
+            x = state.position[fluid, 0]
+            z = state.position[fluid, 2]
+            levels = [float(z[np.abs(x - g) < 2 * dp].max()) + 0.5 * dp for g in gauges]
+            body = simulation.coupling.body_states()[0]
+            return {"water_level_m": float(np.mean(levels)), "box_z_m": float(body.position_m[2]),
+                    "box_vz_m_s": float(body.linear_velocity_m_s[2]),
+                    "fluid_force_z_n_per_m": float(simulation.coupling.last_forces[0, 2])}
+
+        return Recorder(measure, interval_s=0.002)
+
+    def _expected(self):
+        c = self.config
+        ratio = c.box_density_kg_m3 / 1000.0
+        mass = c.box_density_kg_m3 * c.box_width_m * c.box_height_m
+        added = 1000.0 * math.pi * c.box_width_m ** 2 / 8
+        period = 2 * math.pi * math.sqrt((mass + added) / (1000.0 * c.gravity_m_s2 * c.box_width_m))
+        return ratio * c.box_height_m, period
+
+    def judge(self, case, recorder, summary):
+        c = self.config
+        t = recorder.column("time_s")
+        window = t >= t[-1] - c.judge_window_s
+        bottom = recorder.column("box_z_m") - 0.5 * c.box_height_m
+        draft = float(np.mean(recorder.column("water_level_m")[window] - bottom[window]))
+        expected_draft, expected_period = self._expected()
+        z = recorder.column("box_z_m")
+        mean = float(np.mean(z[window]))
+        crossings = t[1:][(z[:-1] > mean) & (z[1:] <= mean)]
+        period = float(np.mean(np.diff(crossings))) if len(crossings) >= 2 else float("nan")
+        metrics = {"draft_error": abs(draft - expected_draft) / expected_draft,
+                   "draft_m": draft, "heave_period_s": period,
+                   "heave_period_ratio": period / expected_period,
+                   "final_heave_amplitude_m": float(0.5 * np.ptp(z[window]))}
+        reference = {"draft_error": "<= 0.03", "draft_m": expected_draft,
+                     "heave_period_s": f"{expected_period:.3f} (hydrostatic stiffness, high-frequency added mass; reported only)"}
+        return metrics, reference, metrics["draft_error"] <= 0.03
+
+    def plot(self, case, recorder, path: Path) -> None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        c = self.config
+        t = recorder.column("time_s")
+        expected_draft, _ = self._expected()
+        bottom = recorder.column("box_z_m") - 0.5 * c.box_height_m
+        figure, axis = plt.subplots(figsize=(7, 4))
+        axis.plot(t, recorder.column("water_level_m") - bottom, label="fsi draft")
+        axis.axhline(expected_draft, color="k", ls="--", label="(rho_b / rho_w) H")
+        axis.set(xlabel="t [s]", ylabel="draft [m]", title=f"floating box, dp = H/{c.box_height_m / case.parameters.particle_spacing_m:.0f}")
+        axis.legend()
+        axis.grid(alpha=0.3)
+        figure.tight_layout()
+        figure.savefig(path, dpi=120)
+        plt.close(figure)

@@ -1,0 +1,108 @@
+"""Fluid-body coupling (seed Eqs. 12-15): wrenches, rigid kinematics without
+drift, buoyancy, momentum exchange, plane-keeping in 2D."""
+import numpy as np
+import pytest
+
+from fsi.bodies import DegreesOfFreedom
+from fsi.case import CaseBuilder
+from fsi.config import SPHParameters
+from fsi.coupling import fluid_wrenches
+from fsi.geometry import box_prism
+from fsi.motion import SteadyRotation
+from fsi.particles import ParticleKind, ParticleState
+from fsi.rotation import from_rotation_vector, to_matrix
+from fsi.system import Simulation
+
+LOCKED = DegreesOfFreedom((False,) * 3, (False,) * 3)
+
+
+def test_wrench_is_the_sum_of_particle_forces_and_their_moments():
+    position = [[1.0, 0, 0], [0, 0, 1.0], [5.0, 0, 0]]
+    kind = [ParticleKind.BODY_BOUNDARY, ParticleKind.BODY_BOUNDARY, ParticleKind.FLUID]
+    state = ParticleState.from_arrays(position, np.zeros((3, 3)), 1000.0, 2.0, kind, group=[0, 0, -1])
+    acceleration = np.array([[0.0, 0.0, 3.0], [1.0, 0.0, 0.0], [9.0, 9.0, 9.0]])
+    forces, torques = fluid_wrenches(state, acceleration, np.array([[0.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(forces[0], [2.0, 0.0, 6.0])
+    # (1,0,0) x (0,0,6) + (0,0,1) x (2,0,0) = (0,-6,0) + (0,2,0)
+    np.testing.assert_allclose(torques[0], [0.0, -4.0, 0.0])
+
+
+def small_tank(dp=0.01, gravity=-9.81, **scheme):
+    parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0,
+                               gravity_m_s2=(0.0, 0.0, gravity), **scheme)
+    builder = CaseBuilder(parameters)
+    builder.add_fluid_block((0, 0, 0), (0.4, 0, 0.4))
+    builder.add_tank((0, 0, 0), (0.4, 0, 0.5))
+    return builder
+
+
+def test_prescribed_rotation_moves_particles_rigidly_and_exactly():
+    builder = small_tank()
+    pivot = (0.2, 0.0, 0.25)
+    omega = (0.0, 2.0, 0.0)
+    group = builder.add_structure(box_prism(0.06, 0.02, pivot), motion=SteadyRotation(pivot, omega))
+    simulation = Simulation(builder.build("paddle"))
+    for _ in range(200):
+        simulation.step()
+    s = simulation.state
+    paddle = (s.kind == ParticleKind.MOVING_BOUNDARY) & (s.group == group)
+    rotation = to_matrix(from_rotation_vector(np.asarray(omega) * simulation.time_s))
+    arm = (s.reference_position[paddle] - pivot) @ rotation.T
+    np.testing.assert_allclose(s.position[paddle], pivot + arm, atol=1e-12)
+    np.testing.assert_allclose(s.velocity[paddle], np.cross(omega, arm), atol=1e-12)
+
+
+def test_submerged_fixed_body_feels_buoyancy_rho_g_v():
+    builder = small_tank()
+    builder.add_body("held", box_prism(0.1, 0.1, (0.2, 0.0, 0.2)), density_kg_m3=2000.0, dofs=LOCKED)
+    simulation = Simulation(builder.build("buoyancy"))
+    lift = []
+    while simulation.time_s < 0.4:
+        simulation.step()
+        if simulation.time_s > 0.1:
+            lift.append(simulation.coupling.last_forces[0, 2])
+    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * 0.01, rel=0.03)
+
+
+@pytest.mark.parametrize("integrator", ["verlet", "symplectic"])
+def test_fluid_and_free_body_conserve_linear_momentum_without_gravity(integrator):
+    """No walls, no gravity: a slab of water thrown at a free body. Every pair
+    force acts equally on both, so the total momentum stays what it was."""
+    parameters = SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=20.0, gravity_m_s2=(0, 0, 0),
+                               integrator=integrator, verlet_euler_every_steps=0, shepard_every_steps=0)
+    builder = CaseBuilder(parameters)
+    builder.add_fluid_block((0.0, 0, 0.0), (0.1, 0, 0.2))
+    builder.add_body("block", box_prism(0.05, 0.1, (0.2, 0.0, 0.1)), density_kg_m3=600.0)
+    case = builder.build("throw", hydrostatic=False)
+    case.state.velocity[case.state.fluid, 0] = 1.0
+    case.state.velocity_previous[:] = case.state.velocity
+    simulation = Simulation(case)
+    mass = case.bodies[0].mass.mass_kg
+
+    def momentum():
+        s = simulation.state
+        fluid = s.mass[s.fluid, None] * s.velocity[s.fluid]
+        return fluid.sum(axis=0) + mass * simulation.coupling.body_states()[0].linear_velocity_m_s
+
+    start = momentum()
+    while simulation.time_s < 0.1:
+        simulation.step()
+    body_velocity = simulation.coupling.body_states()[0].linear_velocity_m_s
+    assert body_velocity[0] > 0.05                      # the water did push the body
+    np.testing.assert_allclose(momentum(), start, atol=0.01 * abs(start[0]))
+
+
+def test_free_body_in_a_2d_run_stays_in_the_plane():
+    builder = small_tank()
+    builder.add_body("free", box_prism(0.08, 0.04, (0.15, 0.0, 0.39)), density_kg_m3=500.0,
+                     velocity_m_s=(0.3, 0.5, 0.0), angular_velocity_rad_s=(1.0, 2.0, 3.0))
+    simulation = Simulation(builder.build("plane"))
+    assert simulation.case.bodies[0].dofs == DegreesOfFreedom.planar_xz()
+    for _ in range(300):
+        simulation.step()
+    s = simulation.state
+    body = s.kind == ParticleKind.BODY_BOUNDARY
+    assert np.all(s.position[body, 1] == 0.0) and np.all(s.velocity[body, 1] == 0.0)
+    state = simulation.coupling.body_states()[0]
+    assert state.angular_velocity_rad_s[[0, 2]].tolist() == [0.0, 0.0]
+    assert abs(state.angular_velocity_rad_s[1]) > 0         # it does turn, about y

@@ -1,0 +1,109 @@
+"""Geometry from trimesh: mass properties against closed forms, particles,
+and clear errors for meshes that cannot be used."""
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from fsi.case import CaseBuilder
+from fsi.config import ConfigError, SPHParameters
+from fsi.geometry import (box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties, overlapping,
+                          solid_particles)
+
+
+def test_box_mass_properties():
+    a, b, c, rho = 0.4, 0.2, 0.1, 700.0
+    mesh = trimesh.creation.box(extents=(a, b, c))
+    mesh.apply_translation((1.0, 2.0, 3.0))
+    props = mass_properties(mesh, 3, density_kg_m3=rho)
+    m = rho * a * b * c
+    assert props.mass_kg == pytest.approx(m, rel=1e-12)
+    np.testing.assert_allclose(props.centre_of_mass_m, (1.0, 2.0, 3.0), atol=1e-12)
+    np.testing.assert_allclose(props.inertia_kg_m2, np.diag([m * (b * b + c * c), m * (a * a + c * c),
+                                                             m * (a * a + b * b)]) / 12, rtol=1e-12, atol=1e-15)
+
+
+def test_sphere_mass_properties_converge_to_the_closed_form():
+    r = 0.3
+    mesh = trimesh.creation.icosphere(subdivisions=5, radius=r)
+    props = mass_properties(mesh, 3, mass_kg=10.0)
+    assert props.mass_kg == 10.0
+    np.testing.assert_allclose(np.diag(props.inertia_kg_m2), 0.4 * 10.0 * r * r, rtol=2e-3)
+
+
+def test_cylinder_mass_properties():
+    r, length, rho = 0.1, 0.5, 1200.0
+    mesh = trimesh.creation.cylinder(radius=r, height=length, sections=512)   # axis z
+    props = mass_properties(mesh, 3, density_kg_m3=rho)
+    m = rho * math.pi * r * r * length
+    assert props.mass_kg == pytest.approx(m, rel=1e-4)
+    np.testing.assert_allclose(np.diag(props.inertia_kg_m2),
+                               [m * (3 * r * r + length ** 2) / 12] * 2 + [0.5 * m * r * r], rtol=1e-4)
+
+
+def test_2d_properties_are_per_metre_of_depth():
+    box = mass_properties(box_prism(0.2, 0.1, (0.5, 0.0, 0.3)), 2, density_kg_m3=500.0)
+    assert box.mass_kg == pytest.approx(500.0 * 0.02, rel=1e-12)
+    assert box.inertia_kg_m2[1, 1] == pytest.approx(box.mass_kg * (0.04 + 0.01) / 12, rel=1e-12)
+    disc = mass_properties(cylinder_prism(0.11), 2, density_kg_m3=1000.0)
+    assert disc.mass_kg == pytest.approx(1000.0 * math.pi * 0.055 ** 2, rel=1e-3)
+    assert disc.inertia_kg_m2[1, 1] == pytest.approx(0.5 * disc.mass_kg * 0.055 ** 2, rel=1e-3)
+
+
+def test_a_mesh_with_a_hole_is_refused_where_a_volume_is_needed():
+    mesh = trimesh.creation.box(extents=(1, 1, 1))
+    mesh.update_faces(np.arange(len(mesh.faces)) != 0)
+    with pytest.raises(ConfigError, match="not watertight"):
+        mass_properties(mesh, 3, density_kg_m3=1000.0)
+    with pytest.raises(ConfigError, match="not watertight"):
+        solid_particles(mesh, 0.1, 3, 2)
+
+
+def test_2d_needs_a_prism_along_y():
+    with pytest.raises(ConfigError, match="prism"):
+        mass_properties(trimesh.creation.icosphere(radius=0.1), 2, density_kg_m3=1000.0)
+    with pytest.raises(ConfigError, match="give exactly one"):
+        mass_properties(box_prism(0.1, 0.1), 2)
+
+
+def test_mesh_files_round_trip_and_bad_files_are_named(tmp_path):
+    path = tmp_path / "box.stl"
+    trimesh.creation.box(extents=(0.3, 0.2, 0.1)).export(path)
+    assert mass_properties(load_mesh(path), 3, density_kg_m3=1000.0).mass_kg == pytest.approx(6.0, rel=1e-6)  # STL is float32
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_mesh(tmp_path / "missing.stl")
+    (tmp_path / "empty.stl").write_text("")
+    with pytest.raises(ConfigError, match="empty.stl"):
+        load_mesh(tmp_path / "empty.stl")
+
+
+def test_body_particles_lie_inside_in_whole_layers_with_ghosts_on_the_surface():
+    dp = 0.01
+    points, ghost = solid_particles(box_prism(0.2, 0.1, (0.5, 0.0, 0.3)), dp, 2, layers=3)
+    inset = np.minimum.reduce([points[:, 0] - 0.4, 0.6 - points[:, 0], points[:, 2] - 0.25, 0.35 - points[:, 2]])
+    assert inset.min() == pytest.approx(0.5 * dp) and inset.max() == pytest.approx(2.5 * dp)
+    assert len(points) == 20 * 10 - 14 * 4                       # the lattice minus its core
+    np.testing.assert_allclose(np.linalg.norm(ghost, axis=1), 2 * inset, atol=1e-12)
+    ring, _ = solid_particles(cylinder_prism(0.1, (0.0, 0.0, 0.0)), dp, 2, layers=1)
+    np.testing.assert_allclose(np.hypot(ring[:, 0], ring[:, 2]), 0.05 - 0.5 * dp, rtol=1e-3)
+    spacing = np.linalg.norm(np.diff(ring, axis=0), axis=1)
+    assert spacing.max() == pytest.approx(dp, rel=0.05)
+
+
+def test_fluid_fills_a_closed_mesh_and_avoids_solids():
+    dp = 0.05
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    fluid = fluid_inside(sphere, dp, 3)
+    assert len(fluid) * dp ** 3 == pytest.approx(4 / 3 * math.pi * 0.125, rel=0.03)
+    parameters = SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=10.0)
+    builder = CaseBuilder(parameters)
+    builder.add_fluid_block((0, 0, 0), (0.4, 0, 0.3))
+    builder.add_tank((0, 0, 0), (0.4, 0, 0.4))
+    disc = cylinder_prism(0.1, (0.2, 0.0, 0.15))
+    builder.add_body("disc", disc, density_kg_m3=800.0)
+    case = builder.build("disc")
+    fluid = case.state.position[case.state.fluid]
+    assert not overlapping(disc, fluid, 0.45 * 0.01, dim=2).any()
+    removed = 40 * 30 - len(fluid)
+    assert removed * 1e-4 == pytest.approx(math.pi * 0.05 ** 2, rel=0.2)
