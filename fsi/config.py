@@ -63,6 +63,10 @@ class SPHParameters:
     eos_gamma: float = 7.0            # Tait exponent [-] (seed Eq. 8)
     artificial_viscosity_alpha: float = 0.1   # alpha [-] (seed Eq. 6)
     wall_viscosity_factor: float = 1.0        # alpha multiplier on fluid-wall pairs (DualSPHysics ViscoBoundFactor)
+    # alpha [-] on body-wall and body-body particle pairs: DBC contact is a
+    # spring (density rises on approach, falls back on parting) and needs a
+    # dashpot for a body to come to rest
+    contact_viscosity_alpha: float = 1.0
     xsph_epsilon: float = 0.5         # [-] (seed Eq. 9); 0 switches XSPH off
     shepard_every_steps: int = 30     # M (seed Eqs. 10-11); 0 switches it off
     density_diffusion: DensityDiffusion = DensityDiffusion.NONE
@@ -95,6 +99,7 @@ class SPHParameters:
                  f"smoothing_ratio h/dp = {self.smoothing_ratio} is outside [1, 3]")
         need(self.eos_gamma >= 1.0, "eos_gamma must be >= 1")
         need(self.artificial_viscosity_alpha >= 0, "artificial_viscosity_alpha must be >= 0")
+        need(self.contact_viscosity_alpha >= 0, "contact_viscosity_alpha must be >= 0")
         need(0 <= self.xsph_epsilon <= 1, "xsph_epsilon must lie in [0, 1]")
         need(self.shepard_every_steps >= 0, "shepard_every_steps must be >= 0 (0 = off)")
         need(self.density_diffusion_delta >= 0, "density_diffusion_delta must be >= 0")

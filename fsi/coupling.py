@@ -7,7 +7,9 @@ with the same symmetric pair term that acts on the fluid (Eq. 13: action =
 reaction, so the fluid feels the body). The body's fluid wrench is
     F = sum_k m_k f_k,   T = sum_k (r_k - R0) x m_k f_k          (Eq. 14)
 in the world frame, at and about the centre of mass R0. Gravity on the body's
-own mass is the backend's business.
+own mass is the backend's business. The DBC contact of body particles with
+walls and other bodies (fsi.rates) is summed the same way into a contact
+wrench; the backend gets the total, the output both.
 
 Solid states to the fluid. After the backend steps, every particle of a body
 is put back on the body exactly,
@@ -37,7 +39,7 @@ def place_rigid_group(state: ParticleState, members: np.ndarray, reference_at_st
 
 
 def fluid_wrenches(state: ParticleState, acceleration: np.ndarray, centres_of_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 14 for every body at once: (forces (B, 3) N, torques (B, 3) N m),
+    """Eq. 14 for every body at once, from per-unit-mass particle forces: (forces (B, 3) N, torques (B, 3) N m),
     world frame, about each body's centre of mass; per metre of depth in 2D."""
     count = len(centres_of_mass)
     on_body = state.kind == ParticleKind.BODY_BOUNDARY
@@ -69,8 +71,12 @@ class BodyCoupling:
                 adapter.add_static(name, geometry)
         self._centre_at_start = np.array([s.mass.centre_of_mass_m for s in self.specs]).reshape(-1, 3)
         self._orientation = {("body", i): s.initial_state.orientation_wxyz for i, s in enumerate(self.specs)}
+        #: (B, 3) the last fluid force [N] and torque [N m] on each body, and the
+        #: DBC contact part from walls and other bodies; world frame, per metre in 2D
         self.last_forces = np.zeros((len(self.specs), 3))
         self.last_torques = np.zeros((len(self.specs), 3))
+        self.last_contact_forces = np.zeros((len(self.specs), 3))
+        self.last_contact_torques = np.zeros((len(self.specs), 3))
         self._indexed_group: np.ndarray | None = None    # the group array the index below was built from
         self._members: dict[tuple[int, int], np.ndarray] = {}
 
@@ -95,14 +101,17 @@ class BodyCoupling:
         return [self.adapter.state(i) for i in range(self.body_count)]
 
     # -- fluid forces to the solids --------------------------------------------
-    def send_forces(self, state: ParticleState, acceleration: np.ndarray, dt: float) -> None:
-        """Eq. 14 wrenches to the backend, then the backend's step over dt."""
+    def send_forces(self, state: ParticleState, rates, dt: float) -> None:
+        """Eq. 14 wrenches (fluid + DBC contact, from fsi.rates.Rates) to the
+        backend, then the backend's step over dt."""
         if not self.body_count:
             return
         centres = np.array([s.position_m for s in self.body_states()])
-        self.last_forces, self.last_torques = fluid_wrenches(state, acceleration, centres)
+        self.last_forces, self.last_torques = fluid_wrenches(state, rates.acceleration, centres)
+        self.last_contact_forces, self.last_contact_torques = fluid_wrenches(state, rates.contact_acceleration, centres)
         for i in range(self.body_count):
-            self.adapter.apply_wrench(i, Wrench(self.last_forces[i], self.last_torques[i]))
+            self.adapter.apply_wrench(i, Wrench(self.last_forces[i] + self.last_contact_forces[i],
+                                                self.last_torques[i] + self.last_contact_torques[i]))
         self.adapter.step(dt)
 
     # -- solid states to the fluid ---------------------------------------------

@@ -6,7 +6,12 @@ For a boundary particle (DBC, Crespo et al. 2007) they run over fluid
 neighbours only: its density follows the continuity equation and its
 "acceleration" is the force per unit mass the fluid exerts on it (seed Eq. 12),
 which the coupling sums into body wrenches. Boundary-boundary pairs do not
-interact.
+interact, except that a body particle also feels the boundary particles of
+walls and of other bodies through the same DBC terms (continuity, pressure,
+viscosity), as floating particles do in DualSPHysics: that keeps a body from
+passing through a wall or another body, and lets it rest on the floor. This
+part is kept apart in `contact_acceleration` (the wall feels no reaction; it
+does not move).
 """
 from __future__ import annotations
 
@@ -29,6 +34,7 @@ from .terms.viscosity import monaghan_pi, mu
 from .terms.xsph import xsph_weight
 
 FLUID = int(ParticleKind.FLUID)
+BODY = int(ParticleKind.BODY_BOUNDARY)
 
 DIFFUSION_IDS = {
     DensityDiffusion.NONE: diffusion.NONE,
@@ -48,6 +54,7 @@ class PairConstants:
     eta2: float
     alpha_visc: float
     alpha_visc_wall: float
+    alpha_visc_contact: float
     xsph_eps: float
     tensile_inverse_w_dp: float     # 1 / W(dp), 0 when the correction is off
     diffusion_id: int
@@ -67,7 +74,8 @@ class PairConstants:
         w_dp = kernel_value(p.particle_spacing_m / h, alpha, kid)
         return cls(h=h, support=2.0 * h, alpha_d=alpha, kernel_id=kid, eta2=0.01 * h * h,
                    alpha_visc=p.artificial_viscosity_alpha,
-                   alpha_visc_wall=p.artificial_viscosity_alpha * p.wall_viscosity_factor, xsph_eps=p.xsph_epsilon,
+                   alpha_visc_wall=p.artificial_viscosity_alpha * p.wall_viscosity_factor,
+                   alpha_visc_contact=p.contact_viscosity_alpha, xsph_eps=p.xsph_epsilon,
                    tensile_inverse_w_dp=1.0 / w_dp if tensile else 0.0,
                    diffusion_id=DIFFUSION_IDS[p.density_diffusion],
                    delta_h_c0=p.density_diffusion_delta * h * p.sound_speed_m_s,
@@ -86,6 +94,8 @@ class Rates:
     pressure            (N,)   Pa
     sound_speed         (N,)   m/s
     viscous_mu_max      (N,)   m/s, max_b |mu_ab| for the viscous time-step limit
+    contact_acceleration (N, 3) m/s^2, body particles: the force per unit mass
+                        from walls and other bodies (DBC contact); zero elsewhere
     """
 
     acceleration: np.ndarray
@@ -94,10 +104,12 @@ class Rates:
     pressure: np.ndarray
     sound_speed: np.ndarray
     viscous_mu_max: np.ndarray
+    contact_acceleration: np.ndarray
 
     @classmethod
     def empty(cls, n: int) -> "Rates":
-        return cls(np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n))
+        return cls(np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n),
+                   np.zeros((n, 3)))
 
 
 class FluidRates:
@@ -115,27 +127,31 @@ class FluidRates:
         r = self._rates
         c = self.constants
         pressure_and_sound_speed(state.density, c.rho0, c.tait_b, c.gamma, c.c0, r.pressure, r.sound_speed)
-        pair_rates(state.position, state.velocity, state.density, state.mass, state.kind,
+        pair_rates(state.position, state.velocity, state.density, state.mass, state.kind, state.group,
                    r.pressure, r.sound_speed,
                    cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.fluid_count,
-                   c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall, c.xsph_eps,
+                   c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
+                   c.alpha_visc_contact, c.xsph_eps,
                    c.tensile_inverse_w_dp, c.diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
                    np.asarray(c.gravity),
-                   r.acceleration, r.density_rate, r.xsph_velocity, r.viscous_mu_max)
+                   r.acceleration, r.density_rate, r.xsph_velocity, r.viscous_mu_max, r.contact_acceleration)
         return r
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(position, velocity, density, mass, kind, pressure, sound_speed,
+def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_speed,
                cell_start, order, cell_of, shape, fluid_count,
-               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, xsph_eps,
+               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, xsph_eps,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, gravity,
-               acceleration, density_rate, xsph_velocity, viscous_mu_max):
+               acceleration, density_rate, xsph_velocity, viscous_mu_max, contact_acceleration):
     support2 = support * support
     tensile_on = tensile_inverse_w_dp > 0.0
     for a in prange(position.shape[0]):
         fluid_a = kind[a] == FLUID
-        if not fluid_a and not near_fluid(fluid_count, shape, cell_of[a]):
+        body_a = kind[a] == BODY
+        for d in range(3):
+            contact_acceleration[a, d] = 0.0
+        if not fluid_a and not body_a and not near_fluid(fluid_count, shape, cell_of[a]):
             # a dry wall particle: nothing to sum (boundary pairs do not interact)
             for d in range(3):
                 acceleration[a, d] = 0.0
@@ -160,6 +176,9 @@ def pair_rates(position, velocity, density, mass, kind, pressure, sound_speed,
         sx = 0.0
         sy = 0.0
         sz = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
         mu_max = 0.0
         for dz in range(-1, 2):
             for dy in range(-1, 2):
@@ -167,7 +186,9 @@ def pair_rates(position, velocity, density, mass, kind, pressure, sound_speed,
                 for k in range(start, end):
                     b = order[k]
                     fluid_b = kind[b] == FLUID
-                    if b == a or not (fluid_a or fluid_b):
+                    # a body particle against a wall or another body: DBC contact
+                    contact = body_a and not fluid_b and not (kind[b] == BODY and group[b] == group[a])
+                    if b == a or not (fluid_a or fluid_b or contact):
                         continue
                     rx = xa - position[b, 0]
                     ry = ya - position[b, 1]
@@ -193,12 +214,18 @@ def pair_rates(position, velocity, density, mass, kind, pressure, sound_speed,
                         mu_max = abs(mu_ab)
                     coefficient = (pressure_coefficient(p_a, rho_a, pressure[b], rho_b)
                                    + monaghan_pi(mu_ab, c_a, sound_speed[b], rho_a, rho_b,
-                                                 alpha_visc if fluid_a and fluid_b else alpha_visc_wall))
+                                                 alpha_visc if fluid_a and fluid_b
+                                                 else (alpha_visc_contact if contact else alpha_visc_wall)))
                     need_w = tensile_on or (fluid_a and fluid_b and xsph_eps > 0.0)
                     w_ab = kernel_value(r / h, alpha_d, kernel_id) if need_w else 0.0
                     if tensile_on:
                         coefficient += tensile_term(tensile_a, artificial_pressure(pressure[b], rho_b),
                                                     w_ab * tensile_inverse_w_dp)
+                    if contact:
+                        cx -= m_b * coefficient * gx
+                        cy -= m_b * coefficient * gy
+                        cz -= m_b * coefficient * gz
+                        continue
                     ax -= m_b * coefficient * gx
                     ay -= m_b * coefficient * gy
                     az -= m_b * coefficient * gz
@@ -226,3 +253,6 @@ def pair_rates(position, velocity, density, mass, kind, pressure, sound_speed,
         xsph_velocity[a, 1] = xsph_eps * sy
         xsph_velocity[a, 2] = xsph_eps * sz
         viscous_mu_max[a] = mu_max
+        contact_acceleration[a, 0] = cx
+        contact_acceleration[a, 1] = cy
+        contact_acceleration[a, 2] = cz

@@ -89,9 +89,8 @@ class Simulation:
         dt = stable_time_step(self.parameters, self.state, rates)           # CFL / force / viscous
         check_time_step(dt, self.guards, self.step_count, self.time_s)
         self._timed("integration", self.integrator.advance, self.state, rates, self.time_s, dt, self.evaluate)
-        # body wrenches from the rates the fluid update used last (t, or t + dt/2
-        # for symplectic), so body and fluid get equal and opposite impulses
-        self._timed("coupling", self.coupling.send_forces, self.state, self.rates.acceleration, dt)  # Eq. 14, backend
+        # body wrenches from the rates the fluid update used last (t, or t + dt/2 for symplectic)
+        self._timed("coupling", self.coupling.send_forces, self.state, self.rates, dt)              # Eq. 14, backend
         self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
         self._filter_density()                                              # Shepard every M steps
         self.time_s += dt

@@ -106,3 +106,24 @@ def test_free_body_in_a_2d_run_stays_in_the_plane():
     state = simulation.coupling.body_states()[0]
     assert state.angular_velocity_rad_s[[0, 2]].tolist() == [0.0, 0.0]
     assert abs(state.angular_velocity_rad_s[1]) > 0         # it does turn, about y
+
+
+def test_heavy_body_dropped_on_the_floor_does_not_pass_through_it():
+    """DBC contact: body particles feel wall particles as fluid does, so the
+    floor holds a brick dropped on it (the DBC contact is springy: it bounces)."""
+    dp = 0.01
+    parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    builder = CaseBuilder(parameters)
+    builder.add_fluid_block((0.0, 0, 0), (0.1, 0, 0.05))            # water off to one side
+    builder.add_tank((0, 0, 0), (0.5, 0, 0.3))
+    builder.add_body("brick", box_prism(0.1, 0.05, (0.35, 0.0, 0.1)), density_kg_m3=2500.0)
+    simulation = Simulation(builder.build("drop"))
+    lowest, largest_contact = np.inf, 0.0
+    while simulation.time_s < 0.2:
+        simulation.step()
+        lowest = min(lowest, simulation.coupling.body_states()[0].position_m[2] - 0.025)
+        largest_contact = max(largest_contact, simulation.coupling.last_contact_forces[0, 2])
+    assert lowest > -0.5 * dp                                # the wall's surface is at z = 0
+    assert simulation.coupling.body_states()[0].linear_velocity_m_s[2] > 0      # bounced back up
+    assert largest_contact > 10 * 2500.0 * 9.81 * 0.005     # an impact, many times the weight
+    assert np.all(simulation.coupling.last_forces == 0.0)     # no water touched it

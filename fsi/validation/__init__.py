@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 from .common import ValidationCase, ValidationResult
+from .cylinder_entry import CylinderEntry
 from .dambreak2d import DamBreak2D
 from .dambreak3d import DamBreak3D
 from .floating_box2d import FloatingBox2D
 from .hydrostatic import Hydrostatic, HydrostaticConfig
 from .lobovsky2d import Lobovsky2D
+from .qiu2017 import BlockSinking, BuoyantBlockRising
 
 __all__ = ["CASES", "DamBreak2D", "DamBreak3D", "FloatingBox2D", "Hydrostatic", "HydrostaticConfig", "Lobovsky2D",
            "ValidationCase", "ValidationResult", "get_case"]
@@ -18,6 +20,9 @@ CASES = {
     "lobovsky2d": Lobovsky2D,
     "dambreak3d": DamBreak3D,
     "floating_box2d": FloatingBox2D,
+    "buoyant_block_rising": BuoyantBlockRising,
+    "block_sinking": BlockSinking,
+    "cylinder_entry": CylinderEntry,
 }
 
 
