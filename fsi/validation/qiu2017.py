@@ -8,12 +8,12 @@ the tank floor, at the experiment's sample times.
 Set-up assumptions (the data files' set-up is second-hand, from a public
 script, and is completed here):
 - Rising block (49 x 24 mm, 800.52 kg/m^3): the still-water level with the
-  block afloat is 55.3 mm, the level its final centroid height 48.1 mm implies
-  (48.1 + 24 (1 - 0.8) / 2 ... i.e. centroid = level - draft + h/2 with draft
-  0.8 h); with the block on the floor the water stands 1.57 mm higher. The
-  block starts one dp above the floor with water under it: DBC has no
-  solid-solid contact, so a block lying on the floor would feel no pressure
-  from below. It is centred in the 150 mm tank.
+  block afloat is 55.3 mm, the level that its final centroid height (48.1 mm
+  = level - draft + h/2, draft 0.8 h) implies; with the block submerged on
+  the floor the water stands w h (1 - 0.8) / W = 1.57 mm higher. The block
+  starts `start_gap_dp` dp above the floor with water under it, centred in
+  the 150 mm tank (a block flat on a DBC floor would first have to be
+  reached by water from the sides).
 - Sinking block (20 x 20 mm, 2120 kg/m^3): centre at the free surface of
   131 mm of water, centred in the tank; the run ends when the experiment's
   block has reached the floor (0.40 s).
@@ -42,7 +42,7 @@ class BlockConfig:
     start_centre_height_m: float    # block centroid above the floor at t = 0 (before any gap)
     tank_width_m: float = 0.15
     viscosity_alpha: float = 0.01
-    start_gap_dp: float = 1.0       # water under a block that starts on the floor, in dp
+    start_gap_dp: float = 2.0       # water under a block that starts on the floor, in dp
     gravity_m_s2: float = 9.81
     end_time_s: float = 1.45
 
