@@ -32,9 +32,10 @@ def _add_scheme_arguments(parser):
 
 def cmd_list(args) -> int:
     from .validation import CASES, get_case
+    width = max(len(name) for name in CASES) + 2
     for name in CASES:
         case = get_case(name)
-        print(f"{name:<16}validation  {case.dim}D  {case.description}")
+        print(f"{name:<{width}}validation  {case.dim}D  {case.description}")
     return 0
 
 
