@@ -1,5 +1,5 @@
 """The built-in rigid-body backend: a second-order, symplectic quaternion
-integrator (no contact yet).
+integrator, with contact found on the meshes by python-fcl.
 
 Translation: velocity Verlet split across steps. Each step kicks the velocity
 by half a step with the new wrench (finishing the previous step), kicks it
@@ -24,16 +24,36 @@ Locked degrees of freedom: locked translation components have zero velocity.
 A body free to turn about one world axis k (2D runs: y) keeps
 L_k = I_kk omega_k, with I_kk constant under rotation about k, and turns by
 the exact exponential of omega_k dt; a body with all rotation locked never turns.
+
+Contact (bodies against static geometry and each other): after each kick the
+contacts at the current poses (fsi.adapters.fcl_contact) act as impulses.
+Normal: a spring-dashpot penalty F = k d - c v_n (never pulling), with the
+pair's stiffness k = m* (2 pi / contact_time_s)^2 (m* the reduced mass)
+shared among its contact points, and the damping ratio that gives the pair's
+restitution e for this spring-dashpot, found once per e by integrating the
+one-dimensional impact (the contact ends when the force, not the overlap,
+falls to zero, so the textbook zeta = -ln e / sqrt(pi^2 + ln^2 e) would
+bounce back harder than asked: e = 0.12 at zeta = 1).
+Friction: Coulomb in impulse form, iterated over the contacts: each contact's
+accumulated tangential impulse removes the sliding velocity at its point,
+clamped to mu x its normal impulse, so a block sticks when it can and slides
+with mu N otherwise. A step is cut into sub-steps no longer than
+contact_time_s / 20 (the spring is resolved) and short enough that no body
+moves more than a tenth of its size in one (it cannot tunnel).
+Pairs use the smaller restitution and the geometric mean of the frictions.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
 from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised, to_matrix
+
+from .fcl_contact import Contact, MeshContacts
 
 
 @dataclass
@@ -60,6 +80,18 @@ class _Body:
         rotation = to_matrix(self.orientation)
         return rotation @ self.spec.mass.inertia_kg_m2 @ rotation.T
 
+    def inverse_inertia(self) -> np.ndarray:
+        """World-frame inverse inertia restricted to the free rotations."""
+        free = self.rotation_free
+        if free.sum() == 0:
+            return np.zeros((3, 3))
+        if free.sum() == 1:
+            axis = int(np.argmax(free))
+            inverse = np.zeros((3, 3))
+            inverse[axis, axis] = 1.0 / self.world_inertia()[axis, axis]
+            return inverse
+        return np.linalg.inv(self.world_inertia())
+
     def angular_velocity(self, angular_momentum: np.ndarray) -> np.ndarray:
         free = self.rotation_free
         if free.sum() == 0:
@@ -76,11 +108,21 @@ class BuiltinAdapter:
     """Quaternion rigid-body integrator; see the module docstring."""
 
     name = "builtin"
+    friction_iterations = 8
 
-    def __init__(self, gravity_m_s2=(0.0, 0.0, -9.81)):
+    def __init__(self, gravity_m_s2=(0.0, 0.0, -9.81), contact_time_s: float = 0.01):
+        if not contact_time_s > 0:
+            raise ConfigError(f"contact_time_s must be positive, got {contact_time_s!r}")
         self.gravity = np.asarray(gravity_m_s2, dtype=float)
+        self.contact_time_s = contact_time_s
         self._bodies: list[_Body] = []
         self._statics: list[tuple[str, object]] = []
+        self._contacts = MeshContacts()
+        self.last_contacts: list[Contact] = []
+        #: (B, 3) contact force [N] and torque about the centre of mass [N m] on
+        #: each body, the mean over the last step, world frame
+        self.contact_forces = np.zeros((0, 3))
+        self.contact_torques = np.zeros((0, 3))
 
     # -- the adapter protocol ------------------------------------------------
     def add_body(self, spec: RigidBodySpec) -> int:
@@ -92,11 +134,19 @@ class BuiltinAdapter:
                      orientation=spec.initial_state.orientation_wxyz.copy(),
                      velocity=np.zeros(3), angular_momentum=np.zeros(3), wrench=Wrench.zero())
         self._bodies.append(body)
+        if spec.geometry is None:          # a body without a mesh takes no part in contact
+            self._contacts.add_body(None, None)
+        else:
+            self._contacts.add_body(np.asarray(spec.geometry.vertices) - spec.mass.centre_of_mass_m,
+                                    np.asarray(spec.geometry.faces))
+        self.contact_forces = np.zeros((len(self._bodies), 3))
+        self.contact_torques = np.zeros((len(self._bodies), 3))
         self.set_state(len(self._bodies) - 1, spec.initial_state)
         return len(self._bodies) - 1
 
     def add_static(self, name: str, geometry) -> None:
         self._statics.append((name, geometry))
+        self._contacts.add_static(np.asarray(geometry.vertices), np.asarray(geometry.faces))
 
     def apply_wrench(self, body: int, wrench: Wrench) -> None:
         self._body(body).wrench = wrench
@@ -104,14 +154,29 @@ class BuiltinAdapter:
     def step(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ConfigError(f"rigid-body step must be positive, got dt = {dt!r}")
-        for body in self._bodies:
-            self._step_body(body, dt)
+        substeps = self._substeps(dt)
+        h = dt / substeps
+        impulse = np.zeros((len(self._bodies), 3))
+        angular_impulse = np.zeros((len(self._bodies), 3))
+        for _ in range(substeps):
+            for body in self._bodies:
+                self._kick_for_step(body, h)
+            if self._contacts.possible:
+                linear, angular = self._resolve_contacts(h)
+                impulse += linear
+                angular_impulse += angular
+            for body in self._bodies:
+                self._drift(body, h)
+        self.contact_forces = impulse / dt
+        self.contact_torques = angular_impulse / dt
 
     def state(self, body: int) -> BodyState:
         b = self._body(body)
         # best estimate at the integer time: the half-step values pushed on by
-        # half a step with the wrench of the step just taken
+        # half a step with the wrench of the step just taken, contact included
         velocity, angular_momentum = self._kick(b, 0.5 * b.last_dt)
+        velocity = velocity + 0.5 * b.last_dt * b.translation_free * self.contact_forces[body] / b.spec.mass.mass_kg
+        angular_momentum = angular_momentum + 0.5 * b.last_dt * b.rotation_free * self.contact_torques[body]
         return BodyState(position_m=b.position, orientation_wxyz=b.orientation,
                          linear_velocity_m_s=velocity,
                          angular_velocity_rad_s=b.angular_velocity(angular_momentum))
@@ -141,9 +206,118 @@ class BuiltinAdapter:
         angular_momentum = body.angular_momentum + duration * body.wrench.torque_n_m * body.rotation_free
         return velocity, angular_momentum
 
-    def _step_body(self, body: _Body, dt: float) -> None:
+    def _substeps(self, dt: float) -> int:
+        if not self._contacts.possible:
+            return 1
+        count = int(np.ceil(dt / (self.contact_time_s / 20) - 1e-9))
+        for index, body in enumerate(self._bodies):
+            size = self._contacts.size(index)
+            speed = float(np.linalg.norm(body.velocity)) + float(np.linalg.norm(
+                body.angular_velocity(body.angular_momentum))) * size
+            count = max(count, int(np.ceil(speed * dt / (0.1 * size) - 1e-9)))
+        return max(count, 1)
+
+    def _kick_for_step(self, body: _Body, dt: float) -> None:
         # finish the previous step and start this one: two half kicks
         body.velocity, body.angular_momentum = self._kick(body, 0.5 * (body.last_dt + dt))
+
+    # -- contact -------------------------------------------------------------
+    def _point_velocity(self, body: _Body | None, arm: np.ndarray) -> np.ndarray:
+        if body is None:
+            return np.zeros(3)
+        return body.velocity + np.cross(body.angular_velocity(body.angular_momentum), arm)
+
+    @staticmethod
+    def _inverse_mass_along(body: _Body | None, arm: np.ndarray, direction: np.ndarray, inverse_inertia) -> float:
+        if body is None:
+            return 0.0
+        moment = np.cross(arm, direction)
+        return float(direction @ (body.translation_free * direction) / body.spec.mass.mass_kg
+                     + moment @ inverse_inertia @ moment)
+
+    @staticmethod
+    def _apply_impulse(body: _Body | None, arm: np.ndarray, impulse: np.ndarray) -> None:
+        if body is None:
+            return
+        body.velocity = body.velocity + body.translation_free * impulse / body.spec.mass.mass_kg
+        body.angular_momentum = body.angular_momentum + body.rotation_free * np.cross(arm, impulse)
+
+    def _resolve_contacts(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Contact impulses over a sub-step h at the current poses; returns the
+        impulse and angular impulse (about the centre of mass) each body
+        received, (B, 3) N s and (B, 3) N m s."""
+        contacts = self._contacts.find([b.position for b in self._bodies],
+                                       [to_matrix(b.orientation) for b in self._bodies])
+        self.last_contacts = contacts
+        received = np.zeros((len(self._bodies), 3))
+        received_angular = np.zeros((len(self._bodies), 3))
+        if not contacts:
+            return received, received_angular
+        per_pair: dict[tuple, int] = {}
+        for c in contacts:
+            per_pair[(c.first, c.second)] = per_pair.get((c.first, c.second), 0) + 1
+        inverse_inertia = [b.inverse_inertia() for b in self._bodies]
+        omega = 2 * np.pi / self.contact_time_s
+        prepared = []
+        for c in contacts:
+            a = self._bodies[c.first]
+            b = self._bodies[c.second] if c.second is not None else None
+            arm_a = c.point - a.position
+            arm_b = c.point - b.position if b is not None else np.zeros(3)
+            inv_a = inverse_inertia[c.first]
+            inv_b = inverse_inertia[c.second] if b is not None else None
+            reduced = 1.0 / (1.0 / a.spec.mass.mass_kg + (1.0 / b.spec.mass.mass_kg if b is not None else 0.0))
+            restitution = min(a.spec.restitution, b.spec.restitution) if b is not None else a.spec.restitution
+            friction = float(np.sqrt(a.spec.friction * b.spec.friction)) if b is not None else a.spec.friction
+            zeta = damping_ratio_for_restitution(restitution)
+            share = per_pair[(c.first, c.second)]
+            stiffness = reduced * omega ** 2 / share
+            damping = 2.0 * zeta * reduced * omega / share
+            approach = (self._point_velocity(a, arm_a) - self._point_velocity(b, arm_b)) @ c.normal
+            # the dashpot taken implicitly, so that any damping ratio is stable
+            along_normal = (self._inverse_mass_along(a, arm_a, c.normal, inv_a)
+                            + self._inverse_mass_along(b, arm_b, c.normal, inv_b))
+            normal_impulse = max(0.0, (stiffness * c.depth - damping * approach) * h / (1.0 + damping * h * along_normal))
+            impulse = normal_impulse * c.normal
+            self._apply_impulse(a, arm_a, impulse)
+            self._apply_impulse(b, arm_b, -impulse)
+            received[c.first] += impulse
+            received_angular[c.first] += np.cross(arm_a, impulse)
+            if b is not None:
+                received[c.second] -= impulse
+                received_angular[c.second] -= np.cross(arm_b, impulse)
+            prepared.append([a, b, arm_a, arm_b, inv_a, inv_b, c, friction * normal_impulse, np.zeros(3)])
+        for _ in range(self.friction_iterations):
+            for entry in prepared:
+                a, b, arm_a, arm_b, inv_a, inv_b, c, limit, accumulated = entry
+                if limit <= 0:
+                    continue
+                relative = self._point_velocity(a, arm_a) - self._point_velocity(b, arm_b)
+                sliding = relative - (relative @ c.normal) * c.normal
+                speed = float(np.linalg.norm(sliding))
+                if speed < 1e-12:
+                    continue
+                direction = sliding / speed
+                inverse_mass = (self._inverse_mass_along(a, arm_a, direction, inv_a)
+                                + self._inverse_mass_along(b, arm_b, direction, inv_b))
+                if inverse_mass <= 0:
+                    continue
+                target = accumulated - direction * speed / inverse_mass
+                norm = float(np.linalg.norm(target))
+                if norm > limit:
+                    target *= limit / norm
+                change = target - accumulated
+                entry[8] = target
+                self._apply_impulse(a, arm_a, change)
+                self._apply_impulse(b, arm_b, -change)
+                received[c.first] += change
+                received_angular[c.first] += np.cross(arm_a, change)
+                if b is not None:
+                    received[c.second] -= change
+                    received_angular[c.second] -= np.cross(arm_b, change)
+        return received, received_angular
+
+    def _drift(self, body: _Body, dt: float) -> None:
         body.position = body.position + dt * body.velocity
         free = body.rotation_free.sum()
         if free == 1:
@@ -171,6 +345,34 @@ class BuiltinAdapter:
             pi = to_matrix(step).T @ pi                # L fixed in the world turns the other way in the body
         q = normalised(q)
         return normalised(multiply(q, _conjugate(q_axes)))
+
+
+def _impact_restitution(zeta: float) -> float:
+    """Rebound / approach speed of a unit mass hitting a spring-dashpot
+    (omega = 1, damping ratio zeta) that can push but not pull."""
+    x, v, h = 0.0, -1.0, 1e-3
+    for _ in range(200000):
+        acceleration = -x - 2.0 * zeta * v
+        if x < 0 and acceleration <= 0:
+            return max(0.0, v)
+        v += h * acceleration if x < 0 else 0.0
+        x += h * v
+        if x >= 0 and v > 0:
+            return v
+    return 0.0
+
+
+@lru_cache(maxsize=64)
+def damping_ratio_for_restitution(restitution: float) -> float:
+    if restitution >= 1.0:
+        return 0.0
+    low, high = 0.0, 50.0
+    if _impact_restitution(high) > restitution:
+        return high
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if _impact_restitution(middle) > restitution else (low, middle)
+    return 0.5 * (low + high)
 
 
 def _conjugate(q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,120 @@
+"""Contact without fluid, on every backend: resting, sliding and sticking on
+an incline, a head-on collision, a stack."""
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from fsi.backends import available_backends, make_adapter
+from fsi.bodies import BodyState, RigidBodySpec, Wrench
+from fsi.geometry import mass_properties
+from fsi.rotation import angle_between
+
+BACKENDS = [pytest.param(name, marks=pytest.mark.skipif(name not in available_backends(), reason=f"{name} not installed"))
+            for name in ("builtin", "pybullet")]
+
+
+def box_body(name, extents, centre, mass=5.0, friction=0.5, restitution=0.0, velocity=(0, 0, 0), tilt_rad=0.0):
+    mesh = trimesh.creation.box(extents=extents)
+    if tilt_rad:
+        mesh.apply_transform(trimesh.transformations.rotation_matrix(tilt_rad, [0, 1, 0]))
+    mesh.apply_translation(centre)
+    props = mass_properties(mesh, 3, mass_kg=mass)
+    return RigidBodySpec(name, props, BodyState(props.centre_of_mass_m, linear_velocity_m_s=velocity),
+                         geometry=mesh, friction=friction, restitution=restitution)
+
+
+def floor(tilt_rad=0.0):
+    """A 4 m slab whose top face passes through the origin."""
+    mesh = trimesh.creation.box(extents=(4.0, 4.0, 0.2))
+    mesh.apply_translation((0, 0, -0.1))
+    if tilt_rad:
+        mesh.apply_transform(trimesh.transformations.rotation_matrix(tilt_rad, [0, 1, 0]))
+    return mesh
+
+
+def run(adapter, t_end, dt=1e-3, record=None):
+    for _ in range(int(round(t_end / dt))):
+        for i in range(len(adapter._bodies) if hasattr(adapter, "_bodies") else adapter.body_count):
+            adapter.apply_wrench(i, Wrench.zero())
+        adapter.step(dt)
+        if record is not None:
+            record(adapter)
+
+
+def count(adapter):
+    return len(adapter._bodies) if hasattr(adapter, "_bodies") else adapter.body_count
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_box_dropped_on_the_floor_comes_to_rest_on_it(backend):
+    adapter = make_adapter(backend)
+    adapter.add_static("floor", floor())
+    adapter.add_body(box_body("box", (0.2, 0.2, 0.2), (0.3, -0.2, 0.2)))
+    run(adapter, 2.0)
+    state = adapter.state(0)
+    assert state.position_m[2] - 0.1 > -0.01 * 0.2                       # sunk less than 1 % of its size
+    assert np.linalg.norm(state.linear_velocity_m_s) < 1e-3
+    assert np.linalg.norm(state.position_m[:2] - (0.3, -0.2)) < 0.01 * 0.2   # no drift
+    assert angle_between(state.orientation_wxyz, [1, 0, 0, 0]) < math.radians(0.5)
+
+
+def incline_travel(backend, theta, mu, t_end):
+    adapter = make_adapter(backend)
+    adapter.add_static("incline", floor(theta))
+    # a 0.1 m cube resting on the slope, 1 m up from the origin
+    along = np.array([math.cos(theta), 0.0, -math.sin(theta)])
+    normal = np.array([math.sin(theta), 0.0, math.cos(theta)])
+    start = -0.5 * along + 0.05 * normal
+    adapter.add_body(box_body("block", (0.1, 0.1, 0.1), start, mass=1.0, friction=mu, tilt_rad=theta))
+    run(adapter, 0.05)                                                   # settle onto the slope
+    s0 = adapter.state(0).position_m @ along
+    run(adapter, t_end)
+    return adapter.state(0).position_m @ along - s0, adapter.state(0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_block_slides_down_an_incline_with_coulomb_friction(backend):
+    theta, mu, t = math.radians(30), 0.3, 0.5
+    travel, _ = incline_travel(backend, theta, mu, t)
+    expected = 9.81 * (math.sin(theta) - mu * math.cos(theta))
+    # the block is moving at the start of the timed stretch: fit s = v0 t + a t^2 / 2 with two runs
+    travel_half, _ = incline_travel(backend, theta, mu, t / 2)
+    acceleration = 4 * (travel - 2 * travel_half) / t ** 2
+    assert acceleration == pytest.approx(expected, rel=0.03)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_block_sticks_on_an_incline_flatter_than_its_friction_angle(backend):
+    travel, state = incline_travel(backend, math.radians(10), 0.3, 1.0)
+    assert abs(travel) < 1e-3
+    assert np.linalg.norm(state.linear_velocity_m_s) < 1e-3
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("restitution", [0.0, 0.5, 0.9])
+def test_head_on_collision_conserves_momentum_and_follows_restitution(backend, restitution):
+    adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
+    adapter.add_body(box_body("left", (0.1, 0.1, 0.1), (-0.1, 0, 0), mass=1.0, restitution=restitution,
+                              friction=0.0, velocity=(1.0, 0, 0)))
+    adapter.add_body(box_body("right", (0.1, 0.1, 0.1), (0.1, 0, 0), mass=1.0, restitution=restitution,
+                              friction=0.0, velocity=(-1.0, 0, 0)))
+    run(adapter, 0.3, dt=1e-4)
+    left, right = adapter.state(0).linear_velocity_m_s, adapter.state(1).linear_velocity_m_s
+    assert np.linalg.norm(left + right) < 0.01 * 2.0                     # momentum: 1 % of sum |p|
+    separation_speed = right[0] - left[0]
+    assert separation_speed == pytest.approx(2.0 * restitution, abs=0.05 * 2.0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stack_of_three_boxes_stays_stacked(backend):
+    adapter = make_adapter(backend)
+    adapter.add_static("floor", floor())
+    for level in range(3):
+        adapter.add_body(box_body(f"box{level}", (0.2, 0.2, 0.2), (0.0, 0.0, 0.1 + 0.2 * level), mass=5.0))
+    run(adapter, 5.0, dt=2e-3)
+    for level in range(3):
+        state = adapter.state(level)
+        np.testing.assert_allclose(state.position_m, (0.0, 0.0, 0.1 + 0.2 * level), atol=0.01 * 0.2)
+        assert angle_between(state.orientation_wxyz, [1, 0, 0, 0]) < math.radians(1.0)
