@@ -40,7 +40,8 @@ clamped to mu x its normal impulse, so a block sticks when it can and slides
 with mu N otherwise. A step is cut into sub-steps no longer than
 contact_time_s / 20 (the spring is resolved) and short enough that no body
 moves more than a tenth of its size in one (it cannot tunnel).
-Pairs use the smaller restitution and the geometric mean of the frictions.
+Pairs combine as Bullet does: a body against static geometry uses its own
+friction and restitution, two bodies the products of theirs.
 """
 from __future__ import annotations
 
@@ -125,6 +126,10 @@ class BuiltinAdapter:
         self.contact_torques = np.zeros((0, 3))
 
     # -- the adapter protocol ------------------------------------------------
+    @property
+    def body_count(self) -> int:
+        return len(self._bodies)
+
     def add_body(self, spec: RigidBodySpec) -> int:
         moments, axes = np.linalg.eigh(spec.mass.inertia_kg_m2)
         if np.linalg.det(axes) < 0:
@@ -267,8 +272,9 @@ class BuiltinAdapter:
             inv_a = inverse_inertia[c.first]
             inv_b = inverse_inertia[c.second] if b is not None else None
             reduced = 1.0 / (1.0 / a.spec.mass.mass_kg + (1.0 / b.spec.mass.mass_kg if b is not None else 0.0))
-            restitution = min(a.spec.restitution, b.spec.restitution) if b is not None else a.spec.restitution
-            friction = float(np.sqrt(a.spec.friction * b.spec.friction)) if b is not None else a.spec.friction
+            # Bullet's rule, so that both backends combine alike: walls count as 1
+            restitution = a.spec.restitution * (b.spec.restitution if b is not None else 1.0)
+            friction = a.spec.friction * (b.spec.friction if b is not None else 1.0)
             zeta = damping_ratio_for_restitution(restitution)
             share = per_pair[(c.first, c.second)]
             stiffness = reduced * omega ** 2 / share

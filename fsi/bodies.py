@@ -163,6 +163,10 @@ class RigidBodyAdapter(Protocol):
 
     name: str
 
+    @property
+    def body_count(self) -> int:
+        """How many bodies have been added."""
+
     def add_body(self, spec: RigidBodySpec) -> int:
         """Register a free body; returns its index (0, 1, ... in call order)."""
 

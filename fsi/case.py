@@ -116,7 +116,25 @@ class CaseBuilder:
         # for corner particles); the ghost node is the mirror image through it
         surface = np.clip(wall, inner_lower, inner_upper)
         self._chunks.append((wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, 2.0 * (surface - wall)))
+        # the same walls as convex slabs, for the rigid-body backends' contact
+        slabs = [(outer_lower, np.array([outer_upper[0], outer_upper[1], inner_lower[2]]))]
+        for d in axes[:-1]:
+            low_side, high_side = outer_upper.copy(), outer_lower.copy()
+            low_side[d] = inner_lower[d]
+            high_side[d] = inner_upper[d]
+            slabs += [(outer_lower, low_side), (high_side, outer_upper)]
+        for k, (low, high) in enumerate(slabs):
+            self._statics.append((f"tank slab {k}", self._slab_mesh(low, high)))
         return self
+
+    def _slab_mesh(self, lower, upper):
+        import trimesh
+        from .geometry import box_prism
+        centre = 0.5 * (np.asarray(lower) + np.asarray(upper))
+        size = np.asarray(upper) - np.asarray(lower)
+        if self.parameters.dim == 2:
+            return box_prism(size[0], size[2], (centre[0], 0.0, centre[2]))
+        return trimesh.creation.box(extents=size, transform=trimesh.transformations.translation_matrix(centre))
 
     def add_boundary_block(self, lower, upper, motion: PrescribedMotion | None = None) -> int:
         """A solid block of boundary particles; with a motion law it moves

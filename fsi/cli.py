@@ -28,6 +28,7 @@ def _add_scheme_arguments(parser):
     parser.add_argument("--density-diffusion", dest="density_diffusion", choices=["none", "molteni", "fourtakas"])
     parser.add_argument("--wall", dest="wall_treatment", choices=["dbc", "mdbc"], help="wall treatment")
     parser.add_argument("--shepard-every", dest="shepard_every", type=int, help="Shepard filter period in steps (0 = off)")
+    parser.add_argument("--adapter", help="rigid-body backend for cases with bodies: builtin (default) or pybullet")
 
 
 def cmd_list(args) -> int:
@@ -39,13 +40,21 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _check_adapter(args) -> None:
+    """An unknown or uninstalled backend is refused before any compute."""
+    if args.adapter is not None:
+        from .backends import make_adapter
+        make_adapter(args.adapter)
+
+
 def cmd_validate(args) -> int:
     from .validation import get_case
     case = get_case(args.name, **_scheme_options(args))
     if args.dp is not None and args.dp <= 0:
         raise ConfigError(f"--dp must be positive, got {args.dp}")
+    _check_adapter(args)
     result = case.run(dp=args.dp, end_time_s=args.t_end, progress=not args.json and sys.stderr.isatty(),
-                      plot_path=args.plot)
+                      plot_path=args.plot, adapter=args.adapter)
     if args.json:
         print(result.to_json())
     else:
@@ -61,6 +70,7 @@ def cmd_run(args) -> int:
     from .io import RunWriter
     from .validation import get_case
     case = get_case(args.name, **_scheme_options(args))
+    _check_adapter(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     dp = args.dp if args.dp is not None else case.default_dp()
@@ -69,7 +79,7 @@ def cmd_run(args) -> int:
     end = args.t_end or case.end_time_s()
     interval = args.output_interval or end / 50
     result = case.run(end_time_s=end, writer=writer, output_interval_s=interval,
-                      progress=sys.stderr.isatty(), case=built)
+                      progress=sys.stderr.isatty(), case=built, adapter=args.adapter)
     (out / "summary.json").write_text(result.to_json())
     print(f"{args.name}: {result.steps} steps to t = {result.sim_time:.4g} s in {result.wall_s:.1f} s; "
           f"{result.status}; output {out / (args.name + '.h5')}")

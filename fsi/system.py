@@ -76,7 +76,9 @@ class Simulation:
         self.timings = StepTimings()
         self.cells: CellList | None = None
         self.rates: Rates | None = None
-        if isinstance(adapter, str) or (adapter is None and (case.bodies or case.statics)):
+        if not case.bodies:
+            adapter = None           # nothing for a backend to move
+        elif adapter is None or isinstance(adapter, str):
             adapter = make_adapter(adapter or DEFAULT_BACKEND, gravity_m_s2=self.parameters.gravity_m_s2)
         self.coupling = BodyCoupling(case, adapter)
         self.coupling.place_boundaries(self.state, 0.0)

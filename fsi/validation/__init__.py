@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from .common import ValidationCase, ValidationResult
+from .adapter_swap import AdapterSwap
 from .cylinder_entry import CylinderEntry
 from .dambreak2d import DamBreak2D
 from .dambreak3d import DamBreak3D
@@ -23,6 +24,7 @@ CASES = {
     "buoyant_block_rising": BuoyantBlockRising,
     "block_sinking": BlockSinking,
     "cylinder_entry": CylinderEntry,
+    "adapter_swap": AdapterSwap,
 }
 
 

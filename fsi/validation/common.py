@@ -103,13 +103,15 @@ class ValidationCase:
 
     def run(self, dp: float | None = None, end_time_s: float | None = None, writer=None,
             output_interval_s: float | None = None, progress: bool = False,
-            plot_path: Path | None = None, case: Case | None = None) -> ValidationResult:
-        """Build (or take the given `case`), run, record and judge."""
+            plot_path: Path | None = None, case: Case | None = None,
+            adapter: str | None = None) -> ValidationResult:
+        """Build (or take the given `case`), run, record and judge; `adapter`
+        names the rigid-body backend for cases with bodies (default builtin)."""
         if case is None:
             case = self.build(dp if dp is not None else self.default_dp())
         dp = case.parameters.particle_spacing_m
         particles = case.state.count          # at the start: leaving fluid is removed
-        simulation = Simulation(case)
+        simulation = Simulation(case, adapter=adapter if case.bodies else None)
         recorder = self.recorder(case)
         recorder(simulation)
         control = RunControl(end_time_s=end_time_s or self.end_time_s(),

@@ -85,13 +85,13 @@ class CylinderEntry(ValidationCase):
         return Recorder(measure, interval_s=0.001)
 
     def run(self, dp=None, end_time_s=None, writer=None, output_interval_s=None, progress=False,
-            plot_path=None, case=None) -> ValidationResult:
+            plot_path=None, case=None, adapter=None) -> ValidationResult:
         """One run per density; the result combines them."""
         dp = dp if dp is not None else self.default_dp()
         runs = {}
         for density in self.config.densities_kg_m3:
             sub = _SingleDensity(self, density)
-            runs[density] = (sub, sub.run(dp=dp, end_time_s=end_time_s, progress=progress,
+            runs[density] = (sub, sub.run(dp=dp, end_time_s=end_time_s, progress=progress, adapter=adapter,
                                           writer=writer if density == self.config.densities_kg_m3[0] else None,
                                           output_interval_s=output_interval_s))
         errors = {f"depth_error_rho{d:g}": r.metrics["depth_error"] for d, (_, r) in runs.items()}

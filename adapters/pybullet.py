@@ -1,0 +1,194 @@
+"""PyBullet backend (DIRECT mode, no GUI). The only module that imports pybullet.
+
+Bodies: collision shape = the convex hull of the body's trimesh mesh
+(PyBullet's GEOM_MESH from vertices builds that hull), expressed in the
+body's principal frame, which is PyBullet's base frame (so its inertia is the
+diagonal of principal moments, and fsi's orientation is the base's turned
+back by the principal axes). Static geometry: convex hulls too, mass 0 (split concave
+structures into convex parts, one add_static each).
+
+Per fluid step: the SPH wrench is applied at the centre of mass in the world
+frame and PyBullet steps dt, cut into sub-steps of at most max_substep_s.
+PyBullet clears external forces after each stepSimulation, so the wrench is
+applied again every call, as the protocol wants.
+
+Combination rules: Bullet multiplies the two sides' friction and
+restitution. Static geometry gets 1 for both, so a body against a wall uses
+its own values and two bodies use the products; the built-in backend
+follows the same rules.
+
+Locked degrees of freedom are enforced by projection after every step
+(PyBullet's base has no per-axis locks): locked velocity components are
+zeroed, locked coordinates and rotations reset to their values at the start.
+Quaternions: PyBullet's (x, y, z, w) are converted to fsi's (w, x, y, z).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fsi.bodies import BodyState, RigidBodySpec, Wrench
+from fsi.config import ConfigError
+from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised, to_matrix
+
+try:
+    import pybullet
+except ImportError as error:
+    raise ImportError("the pybullet backend needs pybullet: pip install pybullet") from error
+
+
+def _xyzw(q_wxyz) -> list[float]:
+    w, x, y, z = q_wxyz
+    return [x, y, z, w]
+
+
+def _wxyz(q_xyzw) -> np.ndarray:
+    x, y, z, w = q_xyzw
+    return np.array([w, x, y, z])
+
+
+def _conjugate(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+class PyBulletAdapter:
+    name = "pybullet"
+    #: Bullet keeps convex shapes apart by this margin; its default (a few mm)
+    #: would lift a stack of boxes by a margin per layer
+    collision_margin_m = 1e-4
+
+    def __init__(self, gravity_m_s2=(0.0, 0.0, -9.81), max_substep_s: float = 5e-4):
+        if not max_substep_s > 0:
+            raise ConfigError(f"max_substep_s must be positive, got {max_substep_s!r}")
+        self.max_substep_s = max_substep_s
+        self.client = pybullet.connect(pybullet.DIRECT)
+        pybullet.setGravity(*[float(g) for g in gravity_m_s2], physicsClientId=self.client)
+        # restitution applies at any approach speed, as in the built-in backend
+        pybullet.setPhysicsEngineParameter(restitutionVelocityThreshold=0.0, numSolverIterations=100,
+                                           physicsClientId=self.client)
+        self._ids: list[int] = []
+        self._specs: list[RigidBodySpec] = []
+        self._inertial: list[np.ndarray] = []       # principal-axes quaternion (w, x, y, z), body frame
+        self._start: list[BodyState] = []
+        self._wrenches: list[Wrench] = []
+        self._statics: list[int] = []
+
+    def __del__(self):
+        try:
+            pybullet.disconnect(physicsClientId=self.client)
+        except Exception:
+            pass
+
+    # -- the adapter protocol ------------------------------------------------
+    @property
+    def body_count(self) -> int:
+        return len(self._ids)
+
+    def add_body(self, spec: RigidBodySpec) -> int:
+        if spec.geometry is None:
+            raise ConfigError(f"body {spec.name!r} has no geometry: PyBullet needs its mesh for a collision shape")
+        centre = spec.mass.centre_of_mass_m
+        moments, axes = np.linalg.eigh(spec.mass.inertia_kg_m2)
+        if np.linalg.det(axes) < 0:
+            axes[:, 2] *= -1.0
+        inertial = from_matrix(axes)
+        # PyBullet's base frame is the principal frame: its inertia is then the
+        # diagonal, and the hull is given in that frame
+        hull = spec.geometry.convex_hull
+        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=((hull.vertices - centre) @ axes).tolist(),
+                                              physicsClientId=self.client)
+        body = pybullet.createMultiBody(baseMass=spec.mass.mass_kg, baseCollisionShapeIndex=shape,
+                                        basePosition=centre.tolist(),
+                                        baseOrientation=_xyzw(multiply(spec.initial_state.orientation_wxyz, inertial)),
+                                        baseInertialFramePosition=[0, 0, 0],
+                                        physicsClientId=self.client)
+        pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(), lateralFriction=spec.friction,
+                                restitution=spec.restitution, linearDamping=0.0, angularDamping=0.0,
+                                rollingFriction=0.0, spinningFriction=0.0, frictionAnchor=1,
+                                collisionMargin=self.collision_margin_m, physicsClientId=self.client)
+        self._ids.append(body)
+        self._specs.append(spec)
+        self._inertial.append(inertial)
+        self._start.append(spec.initial_state)
+        self._wrenches.append(Wrench.zero())
+        self.set_state(len(self._ids) - 1, spec.initial_state)
+        return len(self._ids) - 1
+
+    def add_static(self, name: str, geometry) -> None:
+        hull = geometry.convex_hull
+        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=hull.vertices.tolist(),
+                                              physicsClientId=self.client)
+        static = pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, physicsClientId=self.client)
+        pybullet.changeDynamics(static, -1, lateralFriction=1.0, restitution=1.0,
+                                collisionMargin=self.collision_margin_m, physicsClientId=self.client)
+        self._statics.append(static)
+
+    def apply_wrench(self, body: int, wrench: Wrench) -> None:
+        self._check(body)
+        self._wrenches[body] = wrench
+
+    def step(self, dt: float) -> None:
+        if not (np.isfinite(dt) and dt > 0):
+            raise ConfigError(f"rigid-body step must be positive, got dt = {dt!r}")
+        substeps = max(1, int(math.ceil(dt / self.max_substep_s - 1e-9)))
+        pybullet.setPhysicsEngineParameter(fixedTimeStep=dt / substeps, numSubSteps=0, physicsClientId=self.client)
+        for _ in range(substeps):
+            for index, body in enumerate(self._ids):
+                wrench = self._wrenches[index]
+                position, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self.client)
+                pybullet.applyExternalForce(body, -1, wrench.force_n.tolist(), list(position),
+                                            pybullet.WORLD_FRAME, physicsClientId=self.client)
+                pybullet.applyExternalTorque(body, -1, wrench.torque_n_m.tolist(), pybullet.WORLD_FRAME,
+                                             physicsClientId=self.client)
+            pybullet.stepSimulation(physicsClientId=self.client)
+            for index in range(len(self._ids)):
+                self._project(index)
+
+    def state(self, body: int) -> BodyState:
+        self._check(body)
+        position, orientation = pybullet.getBasePositionAndOrientation(self._ids[body], physicsClientId=self.client)
+        velocity, omega = pybullet.getBaseVelocity(self._ids[body], physicsClientId=self.client)
+        # PyBullet reports the inertial (principal-axes) frame; fsi's body frame is turned back from it
+        q = normalised(multiply(_wxyz(orientation), _conjugate(self._inertial[body])))
+        return BodyState(position_m=position, orientation_wxyz=q, linear_velocity_m_s=velocity,
+                         angular_velocity_rad_s=omega)
+
+    def set_state(self, body: int, state: BodyState) -> None:
+        self._check(body)
+        pybullet.resetBasePositionAndOrientation(
+            self._ids[body], state.position_m.tolist(),
+            _xyzw(multiply(state.orientation_wxyz, self._inertial[body])), physicsClientId=self.client)
+        dofs = self._specs[body].dofs
+        pybullet.resetBaseVelocity(self._ids[body], (state.linear_velocity_m_s * np.array(dofs.translation)).tolist(),
+                                   (state.angular_velocity_rad_s * np.array(dofs.rotation)).tolist(),
+                                   physicsClientId=self.client)
+
+    # -- helpers ---------------------------------------------------------------
+    def _check(self, body: int) -> None:
+        if not 0 <= body < len(self._ids):
+            raise ConfigError(f"no body with index {body}; {len(self._ids)} registered")
+
+    def _project(self, index: int) -> None:
+        dofs = self._specs[index].dofs
+        if all(dofs.translation) and all(dofs.rotation):
+            return
+        state = self.state(index)
+        start = self._start[index]
+        free_t = np.array(dofs.translation, dtype=float)
+        free_r = np.array(dofs.rotation, dtype=float)
+        position = np.where(free_t > 0, state.position_m, start.position_m)
+        if free_r.sum() == 0:
+            orientation = start.orientation_wxyz
+        elif free_r.sum() == 1:
+            axis = int(np.argmax(free_r))
+            # the turn since the start, kept about the free axis only
+            turn = multiply(state.orientation_wxyz, _conjugate(start.orientation_wxyz))
+            angle = 2.0 * math.atan2(turn[1 + axis], turn[0])
+            rotation_vector = np.zeros(3)
+            rotation_vector[axis] = angle
+            orientation = multiply(from_rotation_vector(rotation_vector), start.orientation_wxyz)
+        else:
+            orientation = state.orientation_wxyz
+        self.set_state(index, BodyState(position, orientation, state.linear_velocity_m_s * free_t,
+                                        state.angular_velocity_rad_s * free_r))
