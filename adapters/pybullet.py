@@ -106,7 +106,11 @@ class PyBulletAdapter:
         pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(), lateralFriction=spec.friction,
                                 restitution=spec.restitution, linearDamping=0.0, angularDamping=0.0,
                                 rollingFriction=0.0, spinningFriction=0.0, frictionAnchor=1,
-                                collisionMargin=self.collision_margin_m, physicsClientId=self.client)
+                                collisionMargin=self.collision_margin_m,
+                                # a body at rest must still feel the fluid's wrench: Bullet would
+                                # put it to sleep and ignore external forces
+                                activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
+                                physicsClientId=self.client)
         self._ids.append(body)
         self._specs.append(spec)
         self._inertial.append(inertial)

@@ -27,13 +27,21 @@ from .rotation import to_matrix
 
 
 def place_rigid_group(state: ParticleState, members: np.ndarray, reference_at_start: np.ndarray,
-                      body: BodyState, turn: np.ndarray | None = None) -> None:
+                      body: BodyState, turn: np.ndarray | None = None, planar: bool = False) -> None:
     """Eq. 15 for the particles `members` of one rigid group. `turn`, the
-    rotation since the last placement, carries the ghost offsets (mDBC) along."""
+    rotation since the last placement, carries the ghost offsets (mDBC) along.
+    planar (2D runs): y is set exactly to 0. Round-off from a backend (1e-17 m/s
+    out of the plane) would otherwise grow: a compressed 2D particle layer has
+    nothing holding it in y."""
     rotation = to_matrix(body.orientation_wxyz)
     arm = (state.reference_position[members] - reference_at_start) @ rotation.T
-    state.position[members] = body.position_m + arm
-    state.velocity[members] = body.linear_velocity_m_s + np.cross(body.angular_velocity_rad_s, arm)
+    position = body.position_m + arm
+    velocity = body.linear_velocity_m_s + np.cross(body.angular_velocity_rad_s, arm)
+    if planar:
+        position[:, 1] = 0.0
+        velocity[:, 1] = 0.0
+    state.position[members] = position
+    state.velocity[members] = velocity
     if turn is not None:
         state.ghost_offset[members] = state.ghost_offset[members] @ turn.T
 
@@ -61,6 +69,7 @@ class BodyCoupling:
     def __init__(self, case, adapter: RigidBodyAdapter | None):
         self.specs = list(case.bodies)
         self.motions = dict(case.motions)
+        self.planar = case.parameters.dim == 2
         self.adapter = adapter
         if self.specs and adapter is None:
             raise ValueError("a case with free bodies needs a rigid-body adapter")
@@ -133,4 +142,4 @@ class BodyCoupling:
         if previous is not None and not np.array_equal(previous, body.orientation_wxyz):
             turn = to_matrix(body.orientation_wxyz) @ to_matrix(previous).T
         self._orientation[key] = body.orientation_wxyz
-        place_rigid_group(state, members, reference_at_start, body, turn)
+        place_rigid_group(state, members, reference_at_start, body, turn, self.planar)

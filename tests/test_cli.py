@@ -65,3 +65,20 @@ def test_unwritable_output_is_a_clear_error(capsys, tmp_path):
     blocker.write_text("not a directory")
     assert main(["run", "dambreak2d", "--out", str(blocker / "sub"), "--dp", str(A / 10), "--t-end", "0.001"]) == 2
     assert "cannot write output" in capsys.readouterr().err
+
+
+def test_unknown_backend_is_refused_before_any_compute(capsys):
+    assert main(["validate", "floating_box2d", "--adapter", "nosuch"]) == 2
+    message = capsys.readouterr().err
+    assert "unknown rigid-body backend 'nosuch'" in message and "builtin" in message
+
+
+@pytest.mark.parametrize("adapter", ["builtin", "pybullet"])
+def test_a_body_case_runs_on_either_backend(capsys, tmp_path, adapter):
+    pytest.importorskip(adapter if adapter != "builtin" else "fcl")
+    code = main(["run", "floating_box2d", "--out", str(tmp_path), "--dp", "0.02", "--t-end", "0.05",
+                 "--adapter", adapter])
+    assert code == 0
+    with open_run(tmp_path / "floating_box2d.h5") as f:
+        box_z = f["series"]["floating_box2d"]["box_z_m"][:]
+    assert box_z[-1] < box_z[0]            # released above its equilibrium draft... it sinks in
