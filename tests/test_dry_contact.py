@@ -130,3 +130,27 @@ def test_stack_of_three_boxes_stays_stacked(backend):
         state = adapter.state(level)
         np.testing.assert_allclose(state.position_m, (0.0, 0.0, 0.1 + 0.2 * level), atol=0.01 * 0.2)
         assert angle_between(state.orientation_wxyz, [1, 0, 0, 0]) < math.radians(1.0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_state_round_trips_with_its_quaternion_convention(backend):
+    """set_state then state gives back (w, x, y, z), body to world, even for a
+    body whose principal axes are not the world's (PyBullet stores the
+    principal frame)."""
+    from fsi.bodies import RigidBodyAdapter
+    from fsi.rotation import from_rotation_vector
+    adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
+    assert isinstance(adapter, RigidBodyAdapter)
+    mesh = trimesh.creation.box(extents=(0.4, 0.2, 0.1))
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(0.5, [1, 1, 0]))
+    props = mass_properties(mesh, 3, mass_kg=2.0)
+    assert abs(props.inertia_kg_m2[0, 1]) > 1e-4            # not diagonal in the world frame
+    adapter.add_body(RigidBodySpec("tilted", props, BodyState(props.centre_of_mass_m), geometry=mesh))
+    q = from_rotation_vector([0.1, -0.3, 0.2])
+    target = BodyState([1.0, 2.0, 3.0], q, [0.1, 0.2, 0.3], [0.0, 0.0, 0.5])
+    adapter.set_state(0, target)
+    state = adapter.state(0)
+    np.testing.assert_allclose(state.position_m, target.position_m, atol=1e-9)
+    assert angle_between(state.orientation_wxyz, q) < 1e-6
+    np.testing.assert_allclose(state.linear_velocity_m_s, target.linear_velocity_m_s, atol=1e-9)
+    np.testing.assert_allclose(state.angular_velocity_rad_s, target.angular_velocity_rad_s, atol=1e-9)
