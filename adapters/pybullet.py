@@ -30,7 +30,7 @@ import numpy as np
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised, to_matrix
+from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised
 
 try:
     import pybullet
