@@ -67,6 +67,7 @@ class SPHParameters:
     # spring (density rises on approach, falls back on parting) and needs a
     # dashpot for a body to come to rest
     contact_viscosity_alpha: float = 1.0
+    laminar_viscosity_m2_s: float = 0.0       # nu0 [m^2/s] of fsi.terms.laminar (water 1e-6); 0 = off
     xsph_epsilon: float = 0.5         # [-] (seed Eq. 9); 0 switches XSPH off
     shepard_every_steps: int = 30     # M (seed Eqs. 10-11); 0 switches it off
     density_diffusion: DensityDiffusion = DensityDiffusion.NONE
@@ -100,6 +101,7 @@ class SPHParameters:
         need(self.eos_gamma >= 1.0, "eos_gamma must be >= 1")
         need(self.artificial_viscosity_alpha >= 0, "artificial_viscosity_alpha must be >= 0")
         need(self.contact_viscosity_alpha >= 0, "contact_viscosity_alpha must be >= 0")
+        need(self.laminar_viscosity_m2_s >= 0, "laminar_viscosity_m2_s must be >= 0 (0 = off)")
         need(0 <= self.xsph_epsilon <= 1, "xsph_epsilon must lie in [0, 1]")
         need(self.shepard_every_steps >= 0, "shepard_every_steps must be >= 0 (0 = off)")
         need(self.density_diffusion_delta >= 0, "density_diffusion_delta must be >= 0")

@@ -28,6 +28,7 @@ from .particles import ParticleKind, ParticleState
 from .terms import diffusion
 from .terms.continuity import continuity_contribution
 from .terms.eos import pressure_and_sound_speed
+from .terms.laminar import laminar_factor
 from .terms.momentum import pressure_coefficient
 from .terms.tensile import artificial_pressure, tensile_term
 from .terms.viscosity import monaghan_pi, mu
@@ -55,6 +56,7 @@ class PairConstants:
     alpha_visc: float
     alpha_visc_wall: float
     alpha_visc_contact: float
+    laminar_nu: float
     xsph_eps: float
     tensile_inverse_w_dp: float     # 1 / W(dp), 0 when the correction is off
     diffusion_id: int
@@ -75,7 +77,8 @@ class PairConstants:
         return cls(h=h, support=2.0 * h, alpha_d=alpha, kernel_id=kid, eta2=0.01 * h * h,
                    alpha_visc=p.artificial_viscosity_alpha,
                    alpha_visc_wall=p.artificial_viscosity_alpha * p.wall_viscosity_factor,
-                   alpha_visc_contact=p.contact_viscosity_alpha, xsph_eps=p.xsph_epsilon,
+                   alpha_visc_contact=p.contact_viscosity_alpha, laminar_nu=p.laminar_viscosity_m2_s,
+                   xsph_eps=p.xsph_epsilon,
                    tensile_inverse_w_dp=1.0 / w_dp if tensile else 0.0,
                    diffusion_id=DIFFUSION_IDS[p.density_diffusion],
                    delta_h_c0=p.density_diffusion_delta * h * p.sound_speed_m_s,
@@ -131,7 +134,7 @@ class FluidRates:
                    r.pressure, r.sound_speed,
                    cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.fluid_count,
                    c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
-                   c.alpha_visc_contact, c.xsph_eps,
+                   c.alpha_visc_contact, c.laminar_nu, c.xsph_eps,
                    c.tensile_inverse_w_dp, c.diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
                    np.asarray(c.gravity),
                    r.acceleration, r.density_rate, r.xsph_velocity, r.viscous_mu_max, r.contact_acceleration)
@@ -141,7 +144,8 @@ class FluidRates:
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_speed,
                cell_start, order, cell_of, shape, fluid_count,
-               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, xsph_eps,
+               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, laminar_nu,
+               xsph_eps,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, gravity,
                acceleration, density_rate, xsph_velocity, viscous_mu_max, contact_acceleration):
     support2 = support * support
@@ -229,6 +233,12 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
                     ax -= m_b * coefficient * gx
                     ay -= m_b * coefficient * gy
                     az -= m_b * coefficient * gz
+                    if laminar_nu > 0.0:
+                        # Lo & Shao (2002) laminar viscosity, fluid-fluid and fluid-wall
+                        lam = m_b * laminar_factor(laminar_nu, rx * gx + ry * gy + rz * gz, rho_a, rho_b, r2, eta2)
+                        ax += lam * vx
+                        ay += lam * vy
+                        az += lam * vz
                     if fluid_a and fluid_b:
                         # Eq. 9 (XSPH): eps sum m_b / rhobar v_ba W
                         weight = xsph_weight(m_b, rho_a, rho_b, w_ab)
