@@ -41,7 +41,12 @@ class BlockConfig:
     water_level_m: float            # still-water level with the block where it starts
     start_centre_height_m: float    # block centroid above the floor at t = 0 (before any gap)
     tank_width_m: float = 0.15
-    viscosity_alpha: float = 0.01
+    # physical (laminar, Lo & Shao) viscosity instead of Monaghan's, whose
+    # effective viscosity alpha h c0 / 8 is 40 x water's even at alpha = 0.01
+    # and dp = 2 mm (y_error sinking / rising: 0.34 / 0.38 with alpha 0.01,
+    # 0.27 / 0.35 laminar with Fourtakas diffusion)
+    viscosity_alpha: float = 0.0
+    laminar_viscosity_m2_s: float = 1.0e-6
     start_gap_dp: float = 2.0       # water under a block that starts on the floor, in dp
     gravity_m_s2: float = 9.81
     end_time_s: float = 1.45
@@ -65,14 +70,16 @@ class Qiu2017Block(ValidationCase):
         self.scheme = scheme
 
     def default_dp(self) -> float:
-        return 0.001
+        return 0.002
 
     def build(self, dp: float) -> Case:
         c = self.config
+        scheme = {"density_diffusion": "fourtakas", "laminar_viscosity_m2_s": c.laminar_viscosity_m2_s,
+                  **self.scheme}
         parameters = SPHParameters(dim=2, particle_spacing_m=dp,
                                    sound_speed_m_s=dam_break_sound_speed(c.water_level_m, c.gravity_m_s2),
                                    artificial_viscosity_alpha=c.viscosity_alpha,
-                                   gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2), **self.scheme)
+                                   gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2), **scheme)
         builder = CaseBuilder(parameters)
         level = round(c.water_level_m / dp) * dp
         width = round(c.tank_width_m / dp) * dp
