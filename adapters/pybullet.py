@@ -106,6 +106,9 @@ class PyBulletAdapter:
         pybullet.changeDynamics(body, -1, localInertiaDiagonal=moments.tolist(), lateralFriction=spec.friction,
                                 restitution=spec.restitution, linearDamping=0.0, angularDamping=0.0,
                                 rollingFriction=0.0, spinningFriction=0.0, frictionAnchor=1,
+                                # contacts only once touching: speculative ones took energy from impacts
+                                # (rebound 0.25 instead of 0.5 in a face-to-face collision)
+                                contactProcessingThreshold=0.0,
                                 collisionMargin=self.collision_margin_m,
                                 # a body at rest must still feel the fluid's wrench: Bullet would
                                 # put it to sleep and ignore external forces

@@ -88,15 +88,20 @@ def test_block_sticks_on_an_incline_flatter_than_its_friction_angle(backend):
     assert np.linalg.norm(state.linear_velocity_m_s) < 1e-3
 
 
-RESTITUTION_BACKENDS = BACKENDS[:1] + [pytest.param("pybullet", marks=[
-    pytest.mark.skipif("pybullet" not in available_backends(), reason="pybullet not installed"),
-    pytest.mark.xfail(reason="known weakness, issue 4 open: in a face-to-face impact Bullet's sequential-impulse "
-                             "solver loses energy; measured rebound/approach 0.12 for e = 0.5, 0.53 for e = 0.9, "
-                             "0.57 for e = 1", strict=False)])]
+def restitution_cases():
+    for e in (0.0, 0.5, 0.9):
+        for backend in BACKENDS:
+            name = backend.values[0]
+            marks = list(backend.marks)
+            if name == "pybullet":
+                marks.append(pytest.mark.xfail(
+                    reason="known weakness, issue 4 open: Bullet's restitution depends on the step; at dt = 1e-4 s "
+                           "the rebound is 0.17 / 0.39 / 0.85 of the approach for e = 0 / 0.5 / 0.9 (0.19 / 0.55 / "
+                           "0.86 at 5e-4 s and above)", strict=False))
+            yield pytest.param(name, e, marks=marks, id=f"{name}-e{e}")
 
 
-@pytest.mark.parametrize("backend", RESTITUTION_BACKENDS)
-@pytest.mark.parametrize("restitution", [0.0, 0.5, 0.9])
+@pytest.mark.parametrize("backend, restitution", list(restitution_cases()))
 def test_head_on_collision_conserves_momentum_and_follows_restitution(backend, restitution):
     """Two bodies combine their restitutions as a product (Bullet's rule, kept by
     both backends), so each gets the square root of the pair's value."""
