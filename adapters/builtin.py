@@ -262,6 +262,16 @@ class BuiltinAdapter:
         for c in contacts:
             per_pair[(c.first, c.second)] = per_pair.get((c.first, c.second), 0) + 1
         inverse_inertia = [b.inverse_inertia() for b in self._bodies]
+
+        def exchange(c, a, b, arm_a, arm_b, impulse):
+            """+impulse on the first body at the contact, -impulse on the second; tallied."""
+            self._apply_impulse(a, arm_a, impulse)
+            self._apply_impulse(b, arm_b, -impulse)
+            received[c.first] += impulse
+            received_angular[c.first] += np.cross(arm_a, impulse)
+            if b is not None:
+                received[c.second] -= impulse
+                received_angular[c.second] -= np.cross(arm_b, impulse)
         omega = 2 * np.pi / self.contact_time_s
         prepared = []
         for c in contacts:
@@ -284,14 +294,7 @@ class BuiltinAdapter:
             along_normal = (self._inverse_mass_along(a, arm_a, c.normal, inv_a)
                             + self._inverse_mass_along(b, arm_b, c.normal, inv_b))
             normal_impulse = max(0.0, (stiffness * c.depth - damping * approach) * h / (1.0 + damping * h * along_normal))
-            impulse = normal_impulse * c.normal
-            self._apply_impulse(a, arm_a, impulse)
-            self._apply_impulse(b, arm_b, -impulse)
-            received[c.first] += impulse
-            received_angular[c.first] += np.cross(arm_a, impulse)
-            if b is not None:
-                received[c.second] -= impulse
-                received_angular[c.second] -= np.cross(arm_b, impulse)
+            exchange(c, a, b, arm_a, arm_b, normal_impulse * c.normal)
             prepared.append([a, b, arm_a, arm_b, inv_a, inv_b, c, friction * normal_impulse, np.zeros(3)])
         for _ in range(self.friction_iterations):
             for entry in prepared:
@@ -314,13 +317,7 @@ class BuiltinAdapter:
                     target *= limit / norm
                 change = target - accumulated
                 entry[8] = target
-                self._apply_impulse(a, arm_a, change)
-                self._apply_impulse(b, arm_b, -change)
-                received[c.first] += change
-                received_angular[c.first] += np.cross(arm_a, change)
-                if b is not None:
-                    received[c.second] -= change
-                    received_angular[c.second] -= np.cross(arm_b, change)
+                exchange(c, a, b, arm_a, arm_b, change)
         return received, received_angular
 
     def _drift(self, body: _Body, dt: float) -> None:
