@@ -29,7 +29,7 @@ Contact (bodies against static geometry and each other): after each kick the
 contacts at the current poses (fsi.adapters.fcl_contact) act as impulses.
 Normal: a spring-dashpot penalty F = k d - c v_n (never pulling), with the
 pair's stiffness k = m* (2 pi / contact_time_s)^2 (m* the reduced mass)
-shared among its contact points, and the damping ratio that gives the pair's
+shared among four contact points (a face on a face), and the damping ratio that gives the pair's
 restitution e for this spring-dashpot, found once per e by integrating the
 one-dimensional impact (the contact ends when the force, not the overlap,
 falls to zero, so the textbook zeta = -ln e / sqrt(pi^2 + ln^2 e) would
@@ -110,6 +110,9 @@ class BuiltinAdapter:
 
     name = "builtin"
     friction_iterations = 8
+    #: the pair stiffness m* (2 pi / contact_time_s)^2 is split over this many
+    #: points (a face resting on a face has four)
+    contact_points_per_pair = 4
 
     def __init__(self, gravity_m_s2=(0.0, 0.0, -9.81), contact_time_s: float = 0.01):
         if not contact_time_s > 0:
@@ -258,9 +261,6 @@ class BuiltinAdapter:
         received_angular = np.zeros((len(self._bodies), 3))
         if not contacts:
             return received, received_angular
-        per_pair: dict[tuple, int] = {}
-        for c in contacts:
-            per_pair[(c.first, c.second)] = per_pair.get((c.first, c.second), 0) + 1
         inverse_inertia = [b.inverse_inertia() for b in self._bodies]
 
         def exchange(c, a, b, arm_a, arm_b, impulse):
@@ -286,9 +286,11 @@ class BuiltinAdapter:
             restitution = a.spec.restitution * (b.spec.restitution if b is not None else 1.0)
             friction = a.spec.friction * (b.spec.friction if b is not None else 1.0)
             zeta = damping_ratio_for_restitution(restitution)
-            share = per_pair[(c.first, c.second)]
-            stiffness = reduced * omega ** 2 / share
-            damping = 2.0 * zeta * reduced * omega / share
+            # a fixed share per contact point: a share that followed the number of
+            # points would change the stiffness whenever a point lifts off, and
+            # that pumps energy into a rocking body
+            stiffness = reduced * omega ** 2 / self.contact_points_per_pair
+            damping = 2.0 * zeta * reduced * omega / self.contact_points_per_pair
             approach = (self._point_velocity(a, arm_a) - self._point_velocity(b, arm_b)) @ c.normal
             # the dashpot taken implicitly, so that any damping ratio is stable
             along_normal = (self._inverse_mass_along(a, arm_a, c.normal, inv_a)

@@ -8,7 +8,7 @@ for penalty forces, since coplanar faces report the whole thickness. The
 contact manifold (several points, so that a box rests on a face instead of
 rocking on one point) is then the hull vertices of either body that lie in
 the penetration slab of depth d across n and inside the other hull's
-sides, each with its own depth."""
+sides, each with its own depth, one per place (coincident corners merged)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -130,5 +130,16 @@ class MeshContacts:
         if not keep.any():
             points, depths = np.asarray(hit.pos, dtype=float)[None, :], np.array([depth])
         else:
-            points, depths = points[keep], depths[keep]
+            points, depths = _merge(points[keep], depths[keep], 0.01 * min(one.size, two.size) + 2.0 * depth)
         return [Contact(two_index, one_index, p, normal, float(d)) for p, d in zip(points, depths)]
+
+
+def _merge(points: np.ndarray, depths: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """One contact per place: the corners of two equal faces come from both
+    bodies' vertex lists and would count twice."""
+    kept_points, kept_depths = [], []
+    for point, depth in sorted(zip(points, depths), key=lambda item: -item[1]):
+        if all(np.linalg.norm(point - other) > radius for other in kept_points):
+            kept_points.append(point)
+            kept_depths.append(depth)
+    return np.array(kept_points), np.array(kept_depths)

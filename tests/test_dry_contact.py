@@ -119,8 +119,8 @@ def test_head_on_collision_conserves_momentum_and_follows_restitution(backend, r
 
 
 STACK_BACKENDS = [pytest.param("builtin", marks=pytest.mark.xfail(
-    reason="known weakness, issue 4 open: with the built-in penalty contact and sequential friction impulses "
-           "the middle box drifts about 3.5 mm sideways in 5 s (the tolerance is 2 mm, 1 % of its size)",
+    reason="known weakness, issue 4 open: with the built-in penalty contact the upper boxes of the stack "
+           "rock with a growing amplitude and fall off after about 3 s",
     strict=False))] + BACKENDS[1:]
 
 
