@@ -52,7 +52,7 @@ import numpy as np
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised, to_matrix
+from fsi.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised, to_matrix
 
 from .fcl_contact import Contact, MeshContacts
 
@@ -94,15 +94,7 @@ class _Body:
         return np.linalg.inv(self.world_inertia())
 
     def angular_velocity(self, angular_momentum: np.ndarray) -> np.ndarray:
-        free = self.rotation_free
-        if free.sum() == 0:
-            return np.zeros(3)
-        if free.sum() == 1:
-            axis = int(np.argmax(free))
-            omega = np.zeros(3)
-            omega[axis] = angular_momentum[axis] / self.world_inertia()[axis, axis]
-            return omega
-        return np.linalg.solve(self.world_inertia(), angular_momentum)
+        return self.inverse_inertia() @ angular_momentum
 
 
 class BuiltinAdapter:
@@ -349,7 +341,7 @@ class BuiltinAdapter:
             q = multiply(q, step)                      # turn about the body axis
             pi = to_matrix(step).T @ pi                # L fixed in the world turns the other way in the body
         q = normalised(q)
-        return normalised(multiply(q, _conjugate(q_axes)))
+        return normalised(multiply(q, conjugate(q_axes)))
 
 
 def _impact_restitution(zeta: float) -> float:
@@ -378,8 +370,3 @@ def damping_ratio_for_restitution(restitution: float) -> float:
         middle = 0.5 * (low + high)
         low, high = (middle, high) if _impact_restitution(middle) > restitution else (low, middle)
     return 0.5 * (low + high)
-
-
-def _conjugate(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-

@@ -41,6 +41,7 @@ class _Hull:
     normals: np.ndarray          # (F, 3) outward face normals, same frame
     offsets: np.ndarray          # (F,) n . x on each face
     size: float
+    world: tuple | None = None   # statics: (vertices, normals, offsets) in the world, computed once
 
     def placed(self, position, rotation):
         return (self.vertices @ rotation.T + position, self.normals @ rotation.T,
@@ -67,7 +68,9 @@ class MeshContacts:
         self._bodies.append(None if vertices_body is None else _hull(vertices_body, faces))
 
     def add_static(self, vertices: np.ndarray, faces: np.ndarray) -> None:
-        self._statics.append(_hull(vertices, faces))
+        hull = _hull(vertices, faces)
+        hull.world = hull.placed(np.zeros(3), np.eye(3))
+        self._statics.append(hull)
 
     def size(self, body: int) -> float:
         hull = self._bodies[body]
@@ -92,8 +95,7 @@ class MeshContacts:
             if hull is None:
                 continue
             for static in self._statics:
-                contacts += self._pair(static, static.placed(np.zeros(3), np.eye(3)), None,
-                                       hull, placed[i], i)
+                contacts += self._pair(static, static.world, None, hull, placed[i], i)
             for j in range(i + 1, len(self._bodies)):
                 if self._bodies[j] is not None:
                     contacts += self._pair(hull, placed[i], i, self._bodies[j], placed[j], j)
@@ -119,8 +121,7 @@ class MeshContacts:
             extreme = along.min()
             in_slab = along <= extreme + depth + tolerance
             sides = np.abs(other_normals @ normal) < 0.9
-            inside = np.all(other_offsets[sides] - vertices[:, None, :] @ other_normals[sides].T >= -tolerance,
-                            axis=(1,) if False else -1).reshape(-1) if sides.any() else np.ones(len(vertices), bool)
+            inside = np.all(other_offsets[sides] - vertices @ other_normals[sides].T >= -tolerance, axis=1)
             keep = in_slab & inside
             points.append(vertices[keep])
             depths.append(depth - (along[keep] - extreme))

@@ -30,7 +30,7 @@ import numpy as np
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.rotation import from_matrix, from_rotation_vector, multiply, normalised
+from fsi.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised
 
 try:
     import pybullet
@@ -46,10 +46,6 @@ def _xyzw(q_wxyz) -> list[float]:
 def _wxyz(q_xyzw) -> np.ndarray:
     x, y, z, w = q_xyzw
     return np.array([w, x, y, z])
-
-
-def _conjugate(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
 class PyBulletAdapter:
@@ -157,7 +153,7 @@ class PyBulletAdapter:
         position, orientation = pybullet.getBasePositionAndOrientation(self._ids[body], physicsClientId=self.client)
         velocity, omega = pybullet.getBaseVelocity(self._ids[body], physicsClientId=self.client)
         # PyBullet reports the inertial (principal-axes) frame; fsi's body frame is turned back from it
-        q = normalised(multiply(_wxyz(orientation), _conjugate(self._inertial[body])))
+        q = normalised(multiply(_wxyz(orientation), conjugate(self._inertial[body])))
         return BodyState(position_m=position, orientation_wxyz=q, linear_velocity_m_s=velocity,
                          angular_velocity_rad_s=omega)
 
@@ -190,7 +186,7 @@ class PyBulletAdapter:
         elif free_r.sum() == 1:
             axis = int(np.argmax(free_r))
             # the turn since the start, kept about the free axis only
-            turn = multiply(state.orientation_wxyz, _conjugate(start.orientation_wxyz))
+            turn = multiply(state.orientation_wxyz, conjugate(start.orientation_wxyz))
             angle = 2.0 * math.atan2(turn[1 + axis], turn[0])
             rotation_vector = np.zeros(3)
             rotation_vector[axis] = angle

@@ -168,10 +168,11 @@ def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
     Returns (points (M, 3), ghost_offsets (M, 3))."""
     require_volume(mesh, what)
     if dim == 2:
-        points = _offset_curve_points(section_polygon(mesh, what), dp, layers)
+        outline = section_polygon(mesh, what)
+        points = _offset_curve_points(outline, dp, layers)
         if len(points) == 0:
             raise ConfigError(f"{what} is thinner than dp = {dp} m: no particle fits inside it")
-        closest = _closest_on_outline(section_polygon(mesh, what), points)
+        closest = _closest_on_outline(outline, points)
         return points, 2.0 * (closest - points)
     lower, upper = mesh.bounds
     candidates = lattice_points(lower, upper, dp, dim, origin)

@@ -32,6 +32,11 @@ def multiply(p, q) -> np.ndarray:
     ])
 
 
+def conjugate(q) -> np.ndarray:
+    """The inverse rotation of a unit quaternion."""
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
 def to_matrix(q) -> np.ndarray:
     """(3, 3) rotation matrix R(q), body to world."""
     w, x, y, z = q

@@ -1,6 +1,5 @@
 """Laminar viscosity (Lo & Shao 2002): the pair term as written, and equal and opposite."""
 import numpy as np
-import pytest
 
 from fsi.config import SPHParameters
 from fsi.kernels import KERNEL_IDS, gradient_factor, normalisation

@@ -29,7 +29,7 @@ from ..config import RunControl, SPHParameters, dam_break_sound_speed
 from ..geometry import box_prism
 from ..rotation import angle_between
 from ..system import Simulation
-from .common import ValidationCase, ValidationResult
+from .common import Recorder, ValidationCase, ValidationResult
 from .floating_box2d import FloatingBox2D, FloatingBox2DConfig
 
 
@@ -83,23 +83,17 @@ class AdapterSwap(ValidationCase):
         return builder.build("adapter_swap_contact")
 
     def _trajectories(self, case: Case, backend: str, end_time_s: float, progress: bool):
+        """(times, positions (T, B, 3), orientations (T, B, 4), summary) on one backend."""
         simulation = Simulation(case, adapter=backend)
-        times, positions, orientations = [], [], []
-        next_sample = 0.0
-        control = RunControl(end_time_s=end_time_s, progress_bar=progress)
 
-        def record(sim):
-            nonlocal next_sample
-            if sim.time_s >= next_sample - 1e-12:
-                states = sim.coupling.body_states()
-                times.append(sim.time_s)
-                positions.append([s.position_m for s in states])
-                orientations.append([s.orientation_wxyz for s in states])
-                next_sample += self.config.sample_interval_s
+        def measure(sim):
+            states = sim.coupling.body_states()
+            return {"position": [s.position_m for s in states], "orientation": [s.orientation_wxyz for s in states]}
 
-        record(simulation)
-        summary = simulation.run(control, observers=[record])
-        return np.array(times), np.array(positions), np.array(orientations), summary
+        recorder = Recorder(measure, self.config.sample_interval_s)
+        recorder(simulation)
+        summary = simulation.run(RunControl(end_time_s=end_time_s, progress_bar=progress), observers=[recorder])
+        return recorder.column("time_s"), recorder.column("position"), recorder.column("orientation"), summary
 
     @staticmethod
     def _compare(a, b, size):
@@ -121,9 +115,10 @@ class AdapterSwap(ValidationCase):
         c = self.config
         dp = dp if dp is not None else self.default_dp()
         floating = [self._trajectories(self.build_floating(dp), b, c.floating_end_time_s, progress) for b in c.backends]
-        contact_case = self.build_contact(dp)
         contact_end = end_time_s or c.contact_end_time_s
-        contact = [self._trajectories(self.build_contact(dp), b, contact_end, progress) for b in c.backends]
+        contact_cases = [self.build_contact(dp) for _ in c.backends]     # each run moves its own particles
+        particles = contact_cases[0].state.count
+        contact = [self._trajectories(case_, b, contact_end, progress) for case_, b in zip(contact_cases, c.backends)]
         box = FloatingBox2DConfig()
         free_diff, free_angle = self._compare(*floating, max(box.box_width_m, box.box_height_m))
         contact_diff, contact_angle = self._compare(*contact, max(c.car_width_m, c.car_height_m))
@@ -136,7 +131,7 @@ class AdapterSwap(ValidationCase):
         status = "completed" if all(s.status == "completed" for s in summaries) else \
             "; ".join(s.blow_up or s.status for s in summaries if s.status != "completed")
         return ValidationResult(
-            case=self.name, dp=dp, dim=2, particles=contact_case.state.count, steps=sum(s.steps for s in summaries),
+            case=self.name, dp=dp, dim=2, particles=particles, steps=sum(s.steps for s in summaries),
             sim_time=contact_end, wall_s=sum(s.wall_s for s in summaries), metrics=metrics,
             reference={"swap_position_diff": "<= 0.05 (no contact)",
                        "swap_position_diff_contact": "measured; contact can be chaotic"},
