@@ -36,6 +36,12 @@ def lattice(lower, upper, dp: float, dim: int) -> np.ndarray:
     return np.stack([g.ravel() for g in grid], axis=1)
 
 
+def whole_spacings(length_m: float, dp: float) -> float:
+    """length_m rounded to a whole number (at least one) of spacings dp: box
+    extents must be, so that scenario dimensions survive a change of dp."""
+    return max(1, round(length_m / dp)) * dp
+
+
 @dataclass
 class _FluidBlock:
     lower: np.ndarray
@@ -53,6 +59,9 @@ class Case:
     motions: dict[int, PrescribedMotion] = field(default_factory=dict)
     bodies: list[RigidBodySpec] = field(default_factory=list)     # free body i owns particle group i
     statics: list[tuple[str, object]] = field(default_factory=list)   # (name, trimesh) for contact
+    #: named fixed or moving solids: the identities (ParticleState.identity) of their particles,
+    #: for the load on a structure
+    structures: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def fluid_count(self) -> int:
@@ -68,6 +77,7 @@ class CaseBuilder:
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
         self._solids: list[object] = []          # meshes that fluid must not overlap
+        self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
 
     @property
     def dp(self) -> float:
@@ -136,9 +146,18 @@ class CaseBuilder:
             return box_prism(size[0], size[2], (centre[0], 0.0, centre[2]))
         return trimesh.creation.box(extents=size, transform=trimesh.transformations.translation_matrix(centre))
 
-    def add_boundary_block(self, lower, upper, motion: PrescribedMotion | None = None) -> int:
+    def _name_structure(self, name: str | None) -> None:
+        """The chunk just added belongs to the structure `name` (None:
+        anonymous); solids given the same name form one structure (the posts
+        and rail of a balustrade), whose load is their sum."""
+        if name is not None:
+            self._structure_chunks.setdefault(name, []).append(len(self._chunks) - 1)
+
+    def add_boundary_block(self, lower, upper, motion: PrescribedMotion | None = None,
+                           name: str | None = None) -> int:
         """A solid block of boundary particles; with a motion law it moves
-        (a gate, a paddle). Returns its group index."""
+        (a gate, a paddle). A named block's load can be measured
+        (fsi.measurements.StructureLoad). Returns its group index."""
         lower, upper = self._box(lower, upper)
         group = len(self._motions) if motion is not None else NO_GROUP
         kind = ParticleKind.MOVING_BOUNDARY if motion is not None else ParticleKind.FIXED_BOUNDARY
@@ -146,6 +165,7 @@ class CaseBuilder:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append((points, kind, group, _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
+        self._name_structure(name)
         return group
 
     def add_fluid_mesh(self, mesh, surface_level_m: float | None = None) -> "CaseBuilder":
@@ -161,22 +181,24 @@ class CaseBuilder:
         return self
 
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
-                      name: str = "structure") -> int:
+                      name: str | None = None) -> int:
         """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
         boundary particles `layers` deep inside its surface (default: a kernel
         support). Fluid overlapping it is removed at build. Returns its motion
         group (NO_GROUP when fixed)."""
         from .geometry import solid_particles
         points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
-                                        layers if layers is not None else self.parameters.wall_layers, what=name)
+                                        layers if layers is not None else self.parameters.wall_layers,
+                                        what=name or "structure")
         group = NO_GROUP
         kind = ParticleKind.FIXED_BOUNDARY
         if motion is not None:
             group, kind = len(self._motions), ParticleKind.MOVING_BOUNDARY
             self._motions[group] = motion
         self._chunks.append((points, kind, group, ghost))
+        self._name_structure(name)
         self._solids.append(mesh)
-        self._statics.append((name, mesh))
+        self._statics.append((name or f"structure {len(self._statics)}", mesh))
         return group
 
     def add_body(self, name: str, mesh, density_kg_m3: float | None = None, mass_kg: float | None = None,
@@ -247,6 +269,9 @@ class CaseBuilder:
         if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
         positions, kinds, groups, densities, ghosts = [], [], [], [], []
+        starts = np.cumsum([0] + [len(points) for points, _, _, _ in self._chunks])
+        structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
+                      for name, chunks in self._structure_chunks.items()}
         for points, kind, group, ghost in self._chunks:
             ghosts.append(ghost)
             positions.append(points)
@@ -264,7 +289,7 @@ class CaseBuilder:
         if domain is None:
             domain = default_domain(position, p.support_radius_m)
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
-                    bodies=list(self._bodies), statics=list(self._statics))
+                    bodies=list(self._bodies), statics=list(self._statics), structures=structures)
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Command line: fsi list | validate | run | bench."""
+"""Command line: fsi list | run | plot | validate | bench."""
 from __future__ import annotations
 
 import argparse
@@ -32,8 +32,13 @@ def _add_scheme_arguments(parser):
 
 
 def cmd_list(args) -> int:
+    from .scene import scenario_entries
     from .validation import CASES, get_case
-    width = max(len(name) for name in CASES) + 2
+    scenarios = scenario_entries()
+    width = max(len(name) for name in [*CASES, *scenarios]) + 2
+    for name, entry in scenarios.items():
+        dims = "/".join(str(d) for d in entry.dims)
+        print(f"{name:<{width}}scenario    {dims}D  {entry.description}")
     for name in CASES:
         case = get_case(name)
         print(f"{name:<{width}}validation  {case.dim}D  {case.description}")
@@ -67,11 +72,33 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .scene import configure, print_summary, run_scene, scenario_entries
+    scenarios = scenario_entries()
+    if args.name in scenarios:
+        entry = scenarios[args.name]
+        if _scheme_options(args):
+            raise ConfigError("scheme options (--kernel, --integrator, ...) apply to validation cases; "
+                              "a scenario's scheme is in its config")
+        config = configure(entry, dp=args.dp, end_time_s=args.t_end, dim=args.dim)
+        _check_adapter(args)
+        scene = entry.build(config)
+        if args.output_interval is not None:
+            scene.output_interval_s = args.output_interval
+        result = run_scene(scene, args.out or Path("runs") / args.name, adapter=args.adapter,
+                           progress=sys.stderr.isatty())
+        print_summary(result)
+        return 0 if result.status == "completed" else 2
+    if args.dim is not None:
+        raise ConfigError("--dim applies to scenarios; a validation case has its own dimension")
+    return _run_validation_case(args)
+
+
+def _run_validation_case(args) -> int:
     from .io import RunWriter
     from .validation import get_case
     case = get_case(args.name, **_scheme_options(args))
     _check_adapter(args)
-    out = Path(args.out)
+    out = Path(args.out or Path("runs") / args.name)
     out.mkdir(parents=True, exist_ok=True)
     dp = args.dp if args.dp is not None else case.default_dp()
     built = case.build(dp)
@@ -85,6 +112,13 @@ def cmd_run(args) -> int:
           f"{result.status}; output {out / (args.name + '.h5')}")
     print(json.dumps(result.metrics))
     return 0 if result.status == "completed" else 2
+
+
+def cmd_plot(args) -> int:
+    from .plots import plot_run
+    for path in plot_run(Path(args.run_dir)):
+        print(path)
+    return 0
 
 
 def cmd_bench(args) -> int:
@@ -113,12 +147,17 @@ def main(argv=None) -> int:
     validate.add_argument("--strict", action="store_true", help="exit 1 when the case does not pass")
     validate.set_defaults(handler=cmd_validate)
 
-    run = commands.add_parser("run", help="run a case and write HDF5 output")
+    run = commands.add_parser("run", help="run a scenario (or a validation case) and write HDF5 + XDMF output")
     run.add_argument("name")
-    run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--out", help="output directory (default: runs/NAME)")
+    run.add_argument("--dim", type=int, choices=[2, 3], help="2D or 3D, where a scenario offers both")
     run.add_argument("--output-interval", type=float, dest="output_interval", help="frame interval [s]")
     _add_scheme_arguments(run)
     run.set_defaults(handler=cmd_run)
+
+    plot = commands.add_parser("plot", help="PNGs of a run directory: particle frames, bodies, instruments")
+    plot.add_argument("run_dir")
+    plot.set_defaults(handler=cmd_plot)
 
     bench = commands.add_parser("bench", help="throughput in particle-steps per second")
     bench.add_argument("--json", action="store_true")

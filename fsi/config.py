@@ -149,6 +149,11 @@ class GuardLimits:
 
     density_band: tuple[float, float] = (0.7, 1.3)   # rho / rho0 [-] for fluid
     min_time_step_s: float = 1e-9                    # dt below this stops the run
+    #: fraction [-] of the initial fluid particles that may be excluded, as
+    #: DualSPHysics's RhopOut does, for leaving the density band (stray
+    #: particles in splashes and squeezed gaps); beyond it, or when 0, a
+    #: particle out of the band stops the run
+    excluded_fluid_fraction: float = 0.0
 
     def __post_init__(self):
         low, high = self.density_band
@@ -156,6 +161,8 @@ class GuardLimits:
             raise ConfigError(f"density_band must satisfy 0 < low < 1 < high, got {self.density_band}")
         if not self.min_time_step_s > 0:
             raise ConfigError("min_time_step_s must be positive")
+        if not 0.0 <= self.excluded_fluid_fraction < 1.0:
+            raise ConfigError(f"excluded_fluid_fraction must be in [0, 1), got {self.excluded_fluid_fraction}")
 
 
 @dataclass(frozen=True)

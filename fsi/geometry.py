@@ -50,6 +50,31 @@ def box_prism(width_m: float, height_m: float, centre_m=(0.0, 0.0, 0.0)) -> "tri
     return mesh
 
 
+def polygon_prism(vertices_xz, centre_offset_m=(0.0, 0.0, 0.0)) -> "trimesh.Trimesh":
+    """A simple polygon in the x-z plane (vertices (x, z) in order, convex or
+    not: a car's side profile, a breakwater's section) as a 2D body or
+    structure: a prism along y, moved by centre_offset_m."""
+    return polygons_prism([vertices_xz], centre_offset_m)
+
+
+def polygons_prism(polygons_xz, centre_offset_m=(0.0, 0.0, 0.0)) -> "trimesh.Trimesh":
+    """Several disjoint polygons in the x-z plane (a layer of armour blocks)
+    as one 2D structure: prisms along y of one common depth."""
+    from shapely.geometry import Polygon
+    shapes = [Polygon(np.asarray(vertices, dtype=float)) for vertices in polygons_xz]
+    for shape, vertices in zip(shapes, polygons_xz):
+        if not shape.is_valid or shape.area <= 0:
+            raise ConfigError(f"polygon {np.asarray(vertices).tolist()} is not a simple polygon with an area")
+    bounds = np.array([shape.bounds for shape in shapes])
+    depth = _prism_depth(bounds[:, 2].max() - bounds[:, 0].min(), bounds[:, 3].max() - bounds[:, 1].min())
+    prisms = [trimesh.creation.extrude_polygon(shape, depth) for shape in shapes]
+    mesh = trimesh.util.concatenate(prisms) if len(prisms) > 1 else prisms[0]
+    # extruded along z; turn so that the polygons' second coordinate is z and the depth runs along y
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0]))
+    mesh.apply_translation(np.array([0.0, 0.5 * depth, 0.0]) + np.asarray(centre_offset_m, dtype=float))
+    return mesh
+
+
 def cylinder_prism(diameter_m: float, centre_m=(0.0, 0.0, 0.0), sections: int = 256) -> "trimesh.Trimesh":
     """A circle of the given diameter in the x-z plane as a 2D body: a cylinder along y."""
     _positive(diameter=diameter_m)

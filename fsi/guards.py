@@ -49,6 +49,33 @@ def check_state(state: ParticleState, rho0: float, limits: GuardLimits, step: in
                 "(speed of sound too low for the flow, or particles colliding)", step, time_s)
 
 
+def exclude_out_of_band_fluid(state: ParticleState, rho0: float, limits: GuardLimits, excluded_so_far: int,
+                              initial_fluid: int, step: int, time_s: float) -> dict[str, np.ndarray] | None:
+    """Drop fluid particles whose density left the band (DualSPHysics's
+    RhopOut) while they stay within limits.excluded_fluid_fraction of the
+    initial fluid; returns the dropped particles' identity, position and
+    density (None when none). Beyond the allowance the run stops, naming
+    the count."""
+    if limits.excluded_fluid_fraction <= 0.0:
+        return None
+    low, high = limits.density_band
+    ratio = state.density / rho0
+    out = (state.kind == ParticleKind.FLUID) & ((ratio < low) | (ratio > high))
+    count = int(out.sum())
+    if not count:
+        return None
+    allowed = limits.excluded_fluid_fraction * initial_fluid
+    if excluded_so_far + count > allowed:
+        raise SimulationBlowUp(
+            f"{excluded_so_far + count} fluid particles have left the density band [{low}, {high}] rho0, "
+            f"more than the {limits.excluded_fluid_fraction:.1%} of the fluid that may be excluded "
+            "(speed of sound too low for the flow, or particles colliding)", step, time_s)
+    dropped = {"identity": state.identity[out].copy(), "position_m": state.position[out].copy(),
+               "density_kg_m3": state.density[out].copy()}
+    state.keep(~out)
+    return dropped
+
+
 def remove_escaped_fluid(state: ParticleState, domain: DomainBounds | None) -> int:
     """Drop fluid particles outside the domain box; returns how many."""
     if domain is None:

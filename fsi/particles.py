@@ -37,6 +37,8 @@ class ParticleState:
     ghost_offset        (N, 3) m, boundary particles: from the particle to its
                         ghost node, its mirror image across the wall surface
                         (mDBC); zero for fluid
+    identity            (N,)   int64, the particle's index at t = 0: rows are
+                        reordered for locality, so tracers and output follow this
     """
 
     position: np.ndarray
@@ -49,6 +51,7 @@ class ParticleState:
     velocity_previous: np.ndarray
     density_previous: np.ndarray
     ghost_offset: np.ndarray
+    identity: np.ndarray
 
     @classmethod
     def from_arrays(cls, position, velocity, density, mass, kind, group=None,
@@ -65,7 +68,8 @@ class ParticleState:
                    kind=kind, group=group, reference_position=position.copy(),
                    velocity_previous=velocity.copy(), density_previous=density.copy(),
                    ghost_offset=np.zeros((n, 3)) if ghost_offset is None
-                   else np.array(ghost_offset, dtype=np.float64).reshape(n, 3))
+                   else np.array(ghost_offset, dtype=np.float64).reshape(n, 3),
+                   identity=np.arange(n, dtype=np.int64))
 
     @property
     def count(self) -> int:
@@ -88,8 +92,10 @@ class ParticleState:
         self.permute(np.flatnonzero(mask))
 
     def concatenate(self, other: "ParticleState") -> "ParticleState":
-        return ParticleState(**{name: np.concatenate([array, getattr(other, name)])
-                                for name, array in self._arrays()})
+        joined = ParticleState(**{name: np.concatenate([array, getattr(other, name)])
+                                  for name, array in self._arrays()})
+        joined.identity[self.count:] += self.identity.max(initial=-1) + 1     # identities stay unique
+        return joined
 
     def copy(self) -> "ParticleState":
         return ParticleState(**{name: array.copy() for name, array in self._arrays()})

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 from .case import Case
 from .config import GuardLimits, RunControl, WallTreatment
-from .guards import SimulationBlowUp, check_bodies, check_state, check_time_step, remove_escaped_fluid
+from .guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, exclude_out_of_band_fluid,
+                     remove_escaped_fluid)
 from .integrators import make_integrator
 from .backends import DEFAULT_BACKEND, make_adapter
 from .bodies import RigidBodyAdapter
@@ -50,6 +51,7 @@ class RunSummary:
     wall_s: float
     removed_fluid: int
     status: str = "completed"
+    excluded_fluid: int = 0
     blow_up: str | None = None
     extra: dict = field(default_factory=dict)
 
@@ -71,7 +73,11 @@ class Simulation:
         self.integrator = make_integrator(self.parameters)
         self.time_s = 0.0
         self.step_count = 0
-        self.removed_fluid = 0
+        self.removed_fluid = 0          # fluid particles that left the domain
+        self.excluded_fluid = 0         # fluid particles dropped for leaving the density band
+        #: one entry per step that excluded particles: time_s, identity, position_m, density_kg_m3
+        self.excluded_log: list[dict] = []
+        self.initial_fluid = int(self.state.fluid.sum())
         self.last_dt = 0.0
         self.timings = StepTimings()
         self.cells: CellList | None = None
@@ -135,7 +141,12 @@ class Simulation:
 
     def _guard(self) -> None:
         removed = remove_escaped_fluid(self.state, self.case.domain)
-        if removed:
+        excluded = exclude_out_of_band_fluid(self.state, self.parameters.reference_density_kg_m3, self.guards,
+                                             self.excluded_fluid, self.initial_fluid, self.step_count, self.time_s)
+        if excluded is not None:
+            self.excluded_fluid += len(excluded["identity"])
+            self.excluded_log.append({"time_s": self.time_s, **excluded})
+        if removed or excluded is not None:
             self.removed_fluid += removed
             self.cells = self.rates = None     # indices have changed
         check_state(self.state, self.parameters.reference_density_kg_m3, self.guards,
@@ -173,15 +184,21 @@ class Simulation:
                     next_output += control.output_interval_s
                 if progress is not None:
                     progress.update(dt)
-                    progress.set_postfix(step=self.step_count, refresh=False)
+                    elapsed = wallclock.perf_counter() - start
+                    progress.set_postfix(step=self.step_count, steps_per_s=f"{self.step_count / max(elapsed, 1e-9):.0f}",
+                                         refresh=False)
         except SimulationBlowUp as error:
             status, blow_up = "blow-up", str(error)
+            if writer is not None and control.output_interval_s is not None:
+                # the state that failed the guard, for the post-mortem
+                self._timed("output", writer.write_frame, self)
         finally:
             if progress is not None:
                 progress.close()
         return RunSummary(steps=self.step_count, sim_time_s=self.time_s,
                           wall_s=wallclock.perf_counter() - start,
-                          removed_fluid=self.removed_fluid, status=status, blow_up=blow_up)
+                          removed_fluid=self.removed_fluid, status=status, blow_up=blow_up,
+                          excluded_fluid=self.excluded_fluid)
 
 
 def _progress_bar(control: RunControl):

@@ -1,0 +1,116 @@
+"""Regular waves on a breakwater whose seaward layer is made of blocks
+(seed Figs. 2-3).
+
+2D flume at lab scale: a piston paddle (first-order Biesel transfer
+function) makes regular waves that run up a rubble-mound breakwater. The
+breakwater is an impermeable core of slope 1:cot_alpha under an armour layer
+of square blocks (one mesh of many blocks) standing off the core with gaps
+between them, so the water flows through the armour. Gauges above the slope
+give the run-up (the highest wet elevation above still water); tracer
+particles starting in front of the armour are followed through the gaps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsi.case import CaseBuilder, whole_spacings
+from fsi.config import SPHParameters
+from fsi.geometry import polygon_prism, polygons_prism
+from fsi.measurements import SurfaceGauges, Tracers
+from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.waves import PistonRegularWaves
+
+
+@dataclass(frozen=True)
+class BreakwaterConfig:
+    particle_spacing_m: float = 0.01       # dp [m]
+    end_time_s: float = 6.0                # [s]
+    water_depth_m: float = 0.25            # still water [m]
+    wave_height_m: float = 0.06            # target regular wave height [m]
+    wave_period_s: float = 1.0             # [s]
+    toe_x_m: float = 2.5                   # paddle rest position to the breakwater toe [m]
+    slope_cot: float = 1.5                 # seaward slope 1 : slope_cot
+    crest_height_m: float = 0.4            # breakwater crest [m]
+    crest_width_m: float = 0.3             # [m]
+    block_size_m: float = 0.06             # armour block edge [m]
+    block_gap_m: float = 0.03              # gap between blocks, and between blocks and core [m]
+    tracer_count: int = 40
+    seed: int = 1                          # tracer choice
+    output_interval_s: float = 0.05
+    sample_interval_s: float = 0.01
+    artificial_viscosity_alpha: float = 0.05
+
+
+def armour_blocks(config: BreakwaterConfig):
+    """Square blocks along the seaward slope, their faces parallel to it, a
+    gap off the core's surface and a gap apart: one mesh."""
+    angle = math.atan(1.0 / config.slope_cot)
+    along = np.array([math.cos(angle), math.sin(angle)])       # up the slope (x, z)
+    normal = np.array([-math.sin(angle), math.cos(angle)])     # out of the slope
+    size, gap = config.block_size_m, config.block_gap_m
+    slope_length = config.crest_height_m / math.sin(angle)
+    corners = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * size
+    blocks = []
+    s = gap + 0.5 * size
+    while s + 0.5 * size <= slope_length:
+        centre = np.array([config.toe_x_m, 0.0]) + s * along + (gap + 0.5 * size) * normal
+        blocks.append(centre + corners[:, :1] * along + corners[:, 1:] * normal)
+        s += size + gap
+    return polygons_prism(blocks)
+
+
+def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
+    dp = config.particle_spacing_m
+    d, wave = config.water_depth_m, config.wave_height_m
+    sound_speed = 20.0 * math.sqrt(9.81 * (d + wave))
+    parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=sound_speed,
+                               artificial_viscosity_alpha=config.artificial_viscosity_alpha)
+    builder = CaseBuilder(parameters)
+    paddle_motion = PistonRegularWaves(wave, config.wave_period_s, d)
+    layers = parameters.wall_layers
+    back = -layers * dp - whole_spacings(0.5 * paddle_motion.stroke_m + dp, dp)     # room for the backstroke
+    toe = config.toe_x_m
+    crest_start = toe + config.crest_height_m * config.slope_cot
+    end_x = whole_spacings(crest_start + config.crest_width_m + 0.3, dp)
+    top = whole_spacings(config.crest_height_m + 0.3, dp)
+    builder.add_tank((back - dp, 0, 0), (end_x, 0, top))
+    builder.add_fluid_block((0, 0, 0), (end_x, 0, d))
+    builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=paddle_motion, name="paddle")
+    core = polygon_prism([(toe, 0.0), (end_x, 0.0), (end_x, config.crest_height_m),
+                          (crest_start, config.crest_height_m)])
+    builder.add_structure(core, name="core")
+    builder.add_structure(armour_blocks(config), name="armour")
+    case = builder.build("breakwater")
+
+    def slope_ground(x):
+        return np.clip((x - toe) / config.slope_cot, 0.0, config.crest_height_m)
+
+    runup = SurfaceGauges.along("slope", toe, crest_start + config.crest_width_m, 2 * dp, slope_ground, top)
+    incident = SurfaceGauges.wave_gauge("incident_gauge", 0.5 * toe, 0.0, top)
+    tracers = Tracers.in_box("tracers", case, (toe - 0.3, -1.0, d - 0.1), (toe, 1.0, d), config.tracer_count,
+                             seed=config.seed)
+
+    def summarise(record: RunRecord) -> dict:
+        elevation = record.series["slope"]["elevation_m"]
+        incident_eta = record.series["incident_gauge"]["elevation_m"][:, 0] - d
+        settled = record.series["incident_gauge"]["time_s"] > 2 * config.wave_period_s
+        path = record.series["tracers"]["position_m"]
+        through = np.nanmax(path[:, :, 0], axis=0) > toe + config.block_size_m + 2 * config.block_gap_m
+        return {"run_up_m": float(np.nanmax(elevation) - d) if np.isfinite(elevation).any() else float("nan"),
+                "paddle_stroke_m": paddle_motion.stroke_m,
+                "incident_wave_height_m": float(np.nanmax(incident_eta[settled]) - np.nanmin(incident_eta[settled]))
+                if settled.any() else float("nan"),
+                "tracers_into_armour": int(np.count_nonzero(through))}
+
+    return Scene("breakwater", case, config, config.end_time_s, config.output_interval_s,
+                 config.sample_interval_s, [runup, incident, tracers], summarise, seed=config.seed)
+
+
+SCENARIO = ScenarioEntry("breakwater", "regular waves run up a breakwater with an armour layer of blocks "
+                         "(2D, seed Figs. 2-3)", BreakwaterConfig, build)
+
+if __name__ == "__main__":
+    raise SystemExit(script_main(SCENARIO))

@@ -1,0 +1,98 @@
+"""A bore runs along a promenade, through a balustrade and against a lamppost
+(seed Fig. 5).
+
+3D, lab scale: a lamppost is a column the water flows around, which a 2D
+section cannot represent (it would be a wall across the whole promenade).
+A dam break at the left end of a narrow strip of promenade makes the bore;
+it passes a balustrade (posts and a top rail across the strip) and then
+hits a round lamppost on the strip's centre line. The default resolution is
+coarse (the post is three particles across) so that the run fits in a few
+minutes on two cores; --dp refines it.
+
+Headline numbers: the maximum horizontal force on the lamppost and on the
+balustrade, the time of the lamppost's peak, and the maximum water depth in
+front of the lamppost.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from fsi.case import CaseBuilder, whole_spacings
+from fsi.config import SPHParameters, dam_break_sound_speed
+from fsi.measurements import StructureLoad, SurfaceGauges
+from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
+
+
+@dataclass(frozen=True)
+class LamppostConfig:
+    particle_spacing_m: float = 0.015      # dp [m]
+    end_time_s: float = 1.2                # [s]
+    reservoir_length_m: float = 0.3        # dam-break column [m]
+    reservoir_height_m: float = 0.15       # [m]
+    promenade_length_m: float = 1.2        # dam to the far end [m]
+    promenade_width_m: float = 0.21        # strip modelled, across the flow [m]
+    balustrade_x_m: float = 0.6            # upstream face of the balustrade [m]
+    balustrade_height_m: float = 0.09      # top of its rail [m]
+    balustrade_posts: int = 2              # posts across the strip
+    lamppost_x_m: float = 0.9              # lamppost axis [m]
+    lamppost_diameter_m: float = 0.045     # [m]
+    lamppost_height_m: float = 0.3         # [m]
+    output_interval_s: float = 0.05
+    sample_interval_s: float = 0.005
+    artificial_viscosity_alpha: float = 0.1
+
+
+def build(config: LamppostConfig = LamppostConfig()) -> Scene:
+    dp = config.particle_spacing_m
+    h0 = config.reservoir_height_m
+    parameters = SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=dam_break_sound_speed(h0),
+                               artificial_viscosity_alpha=config.artificial_viscosity_alpha)
+    builder = CaseBuilder(parameters)
+    half = 0.5 * whole_spacings(config.promenade_width_m, 2 * dp)
+    top = whole_spacings(max(2 * h0, config.balustrade_height_m + 2 * dp), dp)
+    length = whole_spacings(config.promenade_length_m, dp)
+    builder.add_tank((0, -half, 0), (length, half, top))
+    builder.add_fluid_block((0, -half, 0), (whole_spacings(config.reservoir_length_m, dp), half, h0))
+    x0 = whole_spacings(config.balustrade_x_m, dp)
+    rail_bottom = whole_spacings(config.balustrade_height_m, dp) - 2 * dp
+    thickness = 2 * dp
+    # posts evenly across the strip, the rail along their tops: one structure
+    spacing = 2 * half / config.balustrade_posts
+    for k in range(config.balustrade_posts):
+        y = -half + (k + 0.5) * spacing
+        y_low = whole_spacings(y + half - dp, dp) - half
+        builder.add_boundary_block((x0, y_low, 0), (x0 + thickness, y_low + thickness, rail_bottom),
+                                   name="balustrade")
+    builder.add_boundary_block((x0, -half, rail_bottom), (x0 + thickness, half, rail_bottom + 2 * dp),
+                               name="balustrade")
+    post = trimesh.creation.cylinder(radius=0.5 * config.lamppost_diameter_m, height=config.lamppost_height_m,
+                                     sections=64)
+    post.apply_translation([config.lamppost_x_m, 0.0, 0.5 * config.lamppost_height_m])
+    builder.add_structure(post, name="lamppost")
+    case = builder.build("lamppost")
+    base = (config.lamppost_x_m, 0.0, 0.0)
+    lamppost = StructureLoad("lamppost_load", "lamppost", moment_point_m=base)
+    balustrade = StructureLoad("balustrade_load", "balustrade", moment_point_m=(x0, 0.0, 0.0))
+    in_front = SurfaceGauges.wave_gauge("lamppost_gauge", config.lamppost_x_m - config.lamppost_diameter_m - 2 * dp,
+                                        0.0, top)
+
+    def summarise(record: RunRecord) -> dict:
+        series = record.series["lamppost_load"]
+        force_x = series["force_n"][:, 0]
+        finite = np.isfinite(force_x)
+        peak = int(np.argmax(np.where(finite, np.abs(force_x), -1.0)))
+        return {"lamppost_peak_force_time_s": float(series["time_s"][peak]),
+                "lamppost_max_moment_at_base_nm": float(np.nanmax(np.abs(series["moment_nm"][:, 1])))}
+
+    return Scene("lamppost", case, config, config.end_time_s, config.output_interval_s, config.sample_interval_s,
+                 [lamppost, balustrade, in_front], summarise)
+
+
+SCENARIO = ScenarioEntry("lamppost", "a dam-break bore through a balustrade against a lamppost on a promenade "
+                         "(3D, seed Fig. 5)", LamppostConfig, build, dims=(3,))
+
+if __name__ == "__main__":
+    raise SystemExit(script_main(SCENARIO))

@@ -1,0 +1,93 @@
+"""The instruments read what the particles say: the free surface, the load on
+a structure, tracers that follow their particle, gaps between bodies."""
+import numpy as np
+import pytest
+
+from fsi.case import CaseBuilder
+from fsi.config import RunControl, SPHParameters
+from fsi.geometry import box_prism
+from fsi.measurements import BodyGaps, StructureLoad, SurfaceGauges, Tracers
+from fsi.neighbors import CellList
+from fsi.system import Simulation
+
+RHO, G = 1000.0, 9.81
+
+
+def _cells(simulation):
+    return CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
+
+
+def test_gauges_find_the_still_water_surface_and_a_dry_line_reads_nan():
+    dp, depth = 0.01, 0.2
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.5, 0, depth)).add_tank((0, 0, 0), (0.8, 0, 0.5)).build("t")
+    simulation = Simulation(case)
+    gauges = SurfaceGauges("g", [[0.1, 0.0], [0.25, 0.0], [0.7, 0.0]], 0.0, 0.45)
+    row = gauges.sample(simulation, _cells(simulation))
+    # the wet fraction reaches one half where the kernel's support is half in the water: at the surface
+    np.testing.assert_allclose(row["elevation_m"][:2], depth, atol=0.25 * dp)
+    assert np.isnan(row["elevation_m"][2]) and row["depth_m"][2] == 0.0
+    headline = gauges.headline({k: v[None] for k, v in row.items()})
+    assert headline["g_max_depth_m"] == pytest.approx(depth, abs=0.25 * dp)
+
+
+def test_the_load_on_a_wall_of_still_water_is_hydrostatic():
+    """A named block closing a tank of still water takes rho g H^2 / 2 per metre
+    (DBC walls read the pressure a fraction of dp off: a few per cent)."""
+    dp, depth = 0.005, 0.1
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=15.0)
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.2, 0, depth)).add_tank((0, 0, 0), (0.3, 0, 0.15))
+    builder.add_boundary_block((0.2, 0, 0), (0.2 + 4 * dp, 0, 0.15), name="gate")
+    simulation = Simulation(builder.build("gate"))
+    load = StructureLoad("gate_load", "gate", moment_point_m=(0.2, 0.0, 0.0))
+    simulation.run(RunControl(end_time_s=0.1))
+    row = load.sample(simulation, _cells(simulation))
+    expected = 0.5 * RHO * G * depth ** 2
+    assert row["force_n"][0] == pytest.approx(expected, rel=0.08)
+    # the resultant acts at a third of the depth: about the base, r x F has y component +F H / 3
+    assert row["moment_nm"][1] == pytest.approx(expected * depth / 3, rel=0.15)
+
+
+def test_an_unknown_structure_is_named_in_the_error():
+    p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.2, 0, 0.1)).add_tank((0, 0, 0), (0.2, 0, 0.2)).build("t")
+    simulation = Simulation(case)
+    with pytest.raises(KeyError, match="no structure named 'pier'"):
+        StructureLoad("load", "pier").sample(simulation, _cells(simulation))
+
+
+def test_tracers_follow_their_particle_through_reordering():
+    """Particles are reordered every 20 steps; a tracer that followed a row
+    instead of its particle would jump by up to the column's size."""
+    dp = 0.01
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.2, 0, 0.2)).add_tank((0, 0, 0), (0.6, 0, 0.4)).build("db")
+    tracers = Tracers.in_box("t", case, (0.0, -1, 0.0), (0.2, 1, 0.2), 15, seed=3)
+    simulation = Simulation(case)
+    start = tracers.sample(simulation, None)["position_m"]
+    positions = [start]
+    for _ in range(100):
+        dt = simulation.step()
+        positions.append(tracers.sample(simulation, None)["position_m"])
+    path = np.array(positions)
+    jumps = np.linalg.norm(np.diff(path, axis=0), axis=2)
+    speed_bound = 2.0 * np.sqrt(2 * G * 0.2)
+    assert jumps.max() < speed_bound * dt * 1.5 + 1e-9
+    assert np.all(np.linalg.norm(path[-1] - path[0], axis=1) > 0)        # they did move
+
+
+def test_body_gaps_see_two_boxes_touch():
+    dp = 0.01
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.1, 0, 0.1)).add_tank((0, 0, 0), (0.8, 0, 0.3))
+    builder.add_body("a", box_prism(0.1, 0.1, (0.3, 0, 0.06)), density_kg_m3=500)
+    builder.add_body("b", box_prism(0.1, 0.1, (0.4 + 0.5 * dp, 0, 0.06)), density_kg_m3=500)
+    simulation = Simulation(builder.build("two"))
+    gaps = BodyGaps("gaps")
+    row = gaps.sample(simulation, None)
+    assert row["body_gap_m"][0, 1] == pytest.approx(0.5 * dp, abs=1e-9)
+    # one dp above the floor; b's particles sit half a spacing off the floor's columns, which the
+    # nearest-pair estimate sees as a diagonal: within a tenth of dp
+    assert row["wall_gap_m"] == pytest.approx([dp, dp], abs=0.1 * dp)
+    series = {"time_s": np.array([0.0]), "body_gap_m": row["body_gap_m"][None], "wall_gap_m": row["wall_gap_m"][None]}
+    assert gaps.contacts(series) == [(0, 1, 0.0)]
