@@ -1,4 +1,4 @@
-"""Command line: fsi list | run | plot | validate | bench."""
+"""Command line: fsi list | run | plot | validate | bench | ensemble."""
 from __future__ import annotations
 
 import argparse
@@ -133,6 +133,45 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_ensemble(args) -> int:
+    from . import ensemble
+    parameters = {}
+    for text in args.param or []:
+        name, values = ensemble.parse_parameter(text)
+        if name in parameters:
+            raise ConfigError(f"--param {name} is given twice")
+        parameters[name] = values
+    shared = {}
+    if args.dp is not None:
+        shared["dp"] = args.dp
+    if args.t_end is not None:
+        shared["end_time_s"] = args.t_end
+    if args.resume is not None:
+        if args.out is not None and Path(args.out) != Path(args.resume):
+            raise ConfigError("give either --out DIR (a new ensemble) or --resume DIR (an existing one)")
+        if shared or args.samples is not None or args.adapter is not None:
+            raise ConfigError("--resume takes every setting from the ensemble's ensemble.json; give only "
+                              "--resume DIR (and --scheduler/--workers)")
+        out = Path(args.resume)
+    elif args.out is None:
+        raise ConfigError("--out DIR is required: where the members' run directories and the table go")
+    else:
+        out = Path(args.out)
+        _check_adapter(args)
+    table = ensemble.run(args.scenario, parameters, out, samples=args.samples, seed=args.seed, shared=shared,
+                         adapter=args.adapter, scheduler=args.scheduler, workers=args.workers,
+                         resume=args.resume is not None, progress=sys.stderr.isatty())
+    failed = [row for row in table if row["status"] == "failed"]
+    statuses = {}
+    for row in table:
+        statuses[row["status"].split(":")[0]] = statuses.get(row["status"].split(":")[0], 0) + 1
+    print(f"{len(table)} members: " + ", ".join(f"{n} {s}" for s, n in statuses.items()))
+    for row in failed:
+        print(f"  {row['member']} failed after {row['attempts']} attempt(s): {row['error']}")
+    print(f"table: {out / ensemble.TABLE}")
+    return 0 if not failed else 3
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="fsi", description="SPH fluid-structure interaction")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -165,6 +204,21 @@ def main(argv=None) -> int:
     bench.add_argument("--threads", default="1,2")
     bench.add_argument("--cases", default="dambreak2d,dambreak3d")
     bench.set_defaults(handler=cmd_bench)
+
+    members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")
+    members.add_argument("scenario", nargs="?", help="the scenario (not needed with --resume)")
+    members.add_argument("--param", action="append", metavar="NAME=VALUES",
+                         help="a config field and its values V1,V2,... (a grid), or LOW:HIGH with --samples")
+    members.add_argument("--samples", type=int, help="a Latin-hypercube sample of N members over the ranges")
+    members.add_argument("--seed", type=int, default=0, help="the Latin hypercube's seed (default 0)")
+    members.add_argument("--scheduler", help="a running Dask scheduler, tcp://HOST:PORT (default: a local cluster)")
+    members.add_argument("--workers", type=int, help="local cluster worker processes (default: one per core)")
+    members.add_argument("--out", help="the ensemble's directory")
+    members.add_argument("--resume", metavar="DIR", help="run the members of DIR that have no valid summary")
+    members.add_argument("--dp", type=float, help="particle spacing [m] for every member")
+    members.add_argument("--t-end", type=float, dest="t_end", help="simulated end time [s] for every member")
+    members.add_argument("--adapter", help="rigid-body backend: builtin (default) or pybullet")
+    members.set_defaults(handler=cmd_ensemble)
 
     args = parser.parse_args(argv)
     try:

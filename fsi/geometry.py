@@ -261,7 +261,9 @@ def overlapping(mesh, points: np.ndarray, clearance_m: float, dim: int = 3) -> n
     if dim == 2:
         import shapely
         polygon = section_polygon(mesh)
-        result[near] = shapely.distance(polygon, shapely.points(points[near][:, 0], points[near][:, 2])) < clearance_m
+        x, z = points[near][:, 0], points[near][:, 2]
+        # strictly inside, or within the clearance of the outline (distance is 0 inside)
+        result[near] = shapely.contains_xy(polygon, x, z) | (shapely.distance(polygon, shapely.points(x, z)) < clearance_m)
     else:
         result[near] = signed_distance(mesh, points[near]) > -clearance_m
     return result

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,6 +83,7 @@ class _Sampler:
         self.series: dict[str, dict[str, list]] = {m.name: {} for m in scene.measurements}
         self.bodies: dict[str, list] = {}
         self._next = 0.0
+        self._last_sample_s: float | None = None
 
     def __call__(self, simulation: Simulation) -> None:
         if simulation.coupling.body_count:
@@ -93,6 +95,15 @@ class _Sampler:
         if simulation.time_s < self._next - 1e-12 or not self.scene.measurements:
             return
         self._next += self.scene.sample_interval_s
+        self.sample(simulation)
+
+    def finish(self, simulation: Simulation) -> None:
+        """The instruments at the run's last state too, so that every series ends where the run ended."""
+        if self.scene.measurements and self._last_sample_s != simulation.time_s:
+            self.sample(simulation)
+
+    def sample(self, simulation: Simulation) -> None:
+        self._last_sample_s = simulation.time_s
         cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
         for measurement in self.scene.measurements:
             row = {"time_s": simulation.time_s}
@@ -175,6 +186,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
         control = RunControl(end_time_s=end, output_interval_s=min(scene.output_interval_s, end),
                              progress_bar=progress)
         summary = simulation.run(control, observers=[sampler], writer=writer)
+        sampler.finish(simulation)
         if simulation.excluded_log:
             log = simulation.excluded_log
             writer.write_series("excluded_fluid", {
@@ -195,7 +207,10 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"
     result = SceneResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
                          headline, run_dir, summary.removed_fluid, summary.excluded_fluid)
-    (run_dir / "summary.json").write_text(json.dumps(result.as_dict(), indent=2) + "\n")
+    # whole or absent, never half written: an ensemble trusts a summary that parses
+    partial = run_dir / "summary.json.partial"
+    partial.write_text(json.dumps(result.as_dict(), indent=2) + "\n")
+    os.replace(partial, run_dir / "summary.json")
     return result
 
 

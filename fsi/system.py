@@ -24,6 +24,7 @@ from .bodies import RigidBodyAdapter
 from .coupling import BodyCoupling
 from .neighbors import CellList
 from .particles import ParticleState
+from .preflight import check_case
 from .rates import FluidRates, Rates
 from .terms.mdbc import apply_mdbc
 from .terms.shepard import apply_shepard
@@ -62,9 +63,14 @@ class Simulation:
     #: physical reordering by cell, for memory locality in the pair loops
     reorder_every_steps = 20
 
-    def __init__(self, case: Case, guards: GuardLimits | None = None, adapter: RigidBodyAdapter | str | None = None):
+    def __init__(self, case: Case, guards: GuardLimits | None = None, adapter: RigidBodyAdapter | str | None = None,
+                 check_inputs: bool = True):
         """adapter: a backend instance or name for the case's free bodies
-        (default: the built-in one, when the case has bodies)."""
+        (default: the built-in one, when the case has bodies). check_inputs:
+        refuse, before any compute, a case that fsi.preflight finds wrong
+        (off only to demonstrate what such a case does when run)."""
+        if check_inputs:
+            check_case(case)
         self.case = case
         self.parameters = case.parameters
         self.state: ParticleState = case.state

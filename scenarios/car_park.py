@@ -32,7 +32,8 @@ from importlib.resources import files
 
 import numpy as np
 
-from fsi.case import CaseBuilder
+from fsi.case import CaseBuilder, whole_spacings
+from fsi.config import ConfigError
 from fsi.config import DensityDiffusion, SPHParameters, dam_break_sound_speed
 from fsi.geometry import polygon_prism
 from fsi.measurements import BodyGaps, SurfaceGauges
@@ -120,14 +121,21 @@ def criteria(vehicle: str = "small passenger vehicle") -> dict:
 
 
 def build(config: CarParkConfig = CarParkConfig()) -> Scene:
+    for name in ("reservoir_length_m", "reservoir_height_m", "car_park_length_m", "scale", "car_length_full_m",
+                 "car_height_full_m", "flotation_depth_full_m"):
+        if not getattr(config, name) > 0:
+            raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
     dp = config.particle_spacing_m
-    h0 = config.reservoir_height_m
+    # whole spacings, so that any water level or dp builds (an ensemble varies them)
+    h0 = whole_spacings(config.reservoir_height_m, dp)
+    reservoir_length = whole_spacings(config.reservoir_length_m, dp)
+    floor_length = whole_spacings(config.car_park_length_m, dp)
     parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=dam_break_sound_speed(h0),
                                artificial_viscosity_alpha=config.artificial_viscosity_alpha,
                                density_diffusion=DensityDiffusion(config.density_diffusion))
     builder = CaseBuilder(parameters)
-    builder.add_fluid_block((0, 0, 0), (config.reservoir_length_m, 0, h0))
-    builder.add_tank((0, 0, 0), (config.car_park_length_m, 0, 2 * h0))
+    builder.add_fluid_block((0, 0, 0), (reservoir_length, 0, h0))
+    builder.add_tank((0, 0, 0), (floor_length, 0, 2 * h0))
     mass = car_mass_per_metre(config, parameters.reference_density_kg_m3)
     for i, x in enumerate(config.car_front_positions_m):
         builder.add_body(f"car{i}", car_mesh(config, x, dp), mass_kg=mass, friction=config.friction,
@@ -136,7 +144,7 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     length = config.car_length_full_m / config.scale
     gaps = BodyGaps("gaps")
     flow = CarFlow("car_flow", length, 0.0, 2 * h0)
-    depth = SurfaceGauges.along("car_park_depth", config.reservoir_length_m, config.car_park_length_m,
+    depth = SurfaceGauges.along("car_park_depth", reservoir_length, floor_length,
                                 10 * dp, 0.0, 2 * h0)
 
     def summarise(record: RunRecord) -> dict:
@@ -197,7 +205,7 @@ def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_na
                      # the criteria judge a car in the flow; one pushed by another car has no verdict
                      "criterion_says_unstable": bool(unstable) if moved.size and depth > 0 else None,
                      "reached_back_wall": bool(position[:, car, 0].max() + front
-                                               >= config.car_park_length_m - gaps.contact_gap_dp * dp)})
+                                               >= whole_spacings(config.car_park_length_m, dp) - gaps.contact_gap_dp * dp)})
     with open(record.run_dir / "stability.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()

@@ -30,7 +30,9 @@ def run_until_stopped(simulation, end=1.0):
 
 def test_too_slow_sound_speed_is_reported_as_density_out_of_band():
     # c0 = 3 m/s against a flow of ~2.5 m/s: the fluid compresses far beyond 1 %
-    error = run_until_stopped(Simulation(column_case(sound_speed_m_s=3.0)))
+    # check_inputs=False: fsi.preflight refuses this case up front; here the
+    # runtime guard that catches it in a case built around the checks is tested
+    error = run_until_stopped(Simulation(column_case(sound_speed_m_s=3.0), check_inputs=False))
     assert "density out of band" in error.cause
     assert error.step > 0 and error.time_s > 0
     assert f"step {error.step}" in str(error)
@@ -53,7 +55,7 @@ def test_fluid_leaving_the_domain_is_removed_and_counted():
     case = column_case()
     # a domain that cuts the column's top rows off once it starts moving
     case.domain = DomainBounds((-0.2, -1, -0.2), (1.0, 1, 0.35))
-    simulation = Simulation(case)
+    simulation = Simulation(case, check_inputs=False)   # preflight would refuse fluid this close to the edge
     fluid_before = int(simulation.state.fluid.sum())
     summary = simulation.run(RunControl(end_time_s=0.01))
     fluid_after = int(simulation.state.fluid.sum())
@@ -64,7 +66,7 @@ def test_fluid_leaving_the_domain_is_removed_and_counted():
 def test_blow_up_keeps_the_output_written_so_far(tmp_path):
     case = column_case(sound_speed_m_s=3.0)
     writer = RunWriter(tmp_path / "run.h5", case)
-    simulation = Simulation(case)
+    simulation = Simulation(case, check_inputs=False)   # a case preflight refuses, run to blow up on purpose
     summary = simulation.run(RunControl(end_time_s=1.0, output_interval_s=0.02), writer=writer)
     writer.close(summary)
     assert summary.status == "blow-up"
