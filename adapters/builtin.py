@@ -194,6 +194,34 @@ class BuiltinAdapter:
             b.angular_momentum = b.world_inertia() @ omega
         b.last_dt = 0.0
 
+    # -- checkpoints (fsi.checkpoint): the exact internal state -----------------
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Half-step velocities and momenta, the last step, the held wrench and
+        the last contact forces of every body: a restart continues bit for bit."""
+        bodies = self._bodies
+        return {"position": np.array([b.position for b in bodies]).reshape(-1, 3),
+                "orientation": np.array([b.orientation for b in bodies]).reshape(-1, 4),
+                "velocity": np.array([b.velocity for b in bodies]).reshape(-1, 3),
+                "angular_momentum": np.array([b.angular_momentum for b in bodies]).reshape(-1, 3),
+                "last_dt": np.array([b.last_dt for b in bodies]),
+                "wrench_force": np.array([b.wrench.force_n for b in bodies]).reshape(-1, 3),
+                "wrench_torque": np.array([b.wrench.torque_n_m for b in bodies]).reshape(-1, 3),
+                "contact_forces": self.contact_forces, "contact_torques": self.contact_torques}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        if len(arrays["position"]) != len(self._bodies):
+            raise ConfigError(f"the checkpoint holds {len(arrays['position'])} bodies, this case "
+                              f"{len(self._bodies)}")
+        for i, b in enumerate(self._bodies):
+            b.position = np.array(arrays["position"][i])
+            b.orientation = np.array(arrays["orientation"][i])
+            b.velocity = np.array(arrays["velocity"][i])
+            b.angular_momentum = np.array(arrays["angular_momentum"][i])
+            b.last_dt = float(arrays["last_dt"][i])
+            b.wrench = Wrench(arrays["wrench_force"][i], arrays["wrench_torque"][i])
+        self.contact_forces = np.array(arrays["contact_forces"])
+        self.contact_torques = np.array(arrays["contact_torques"])
+
     # -- integration -----------------------------------------------------------
     def _body(self, index: int) -> _Body:
         if not 0 <= index < len(self._bodies):

@@ -14,6 +14,7 @@ import numpy as np
 
 from .bodies import BodyState, DegreesOfFreedom, RigidBodySpec
 from .config import ConfigError, DomainBounds, SPHParameters
+from .guards import Container
 from .motion import PrescribedMotion
 from .particles import NO_GROUP, ParticleKind, ParticleState
 from .terms.eos import density_from_pressure
@@ -62,6 +63,8 @@ class Case:
     #: named fixed or moving solids: the identities (ParticleState.identity) of their particles,
     #: for the load on a structure
     structures: dict[str, np.ndarray] = field(default_factory=dict)
+    #: open-topped tanks (fsi.guards.Container): fluid found inside their walls has leaked
+    containers: list = field(default_factory=list)
 
     @property
     def fluid_count(self) -> int:
@@ -76,6 +79,7 @@ class CaseBuilder:
         self._motions: dict[int, PrescribedMotion] = {}
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
+        self._containers: list[Container] = []
         self._solids: list[object] = []          # meshes that fluid must not overlap
         self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
 
@@ -126,6 +130,7 @@ class CaseBuilder:
         # for corner particles); the ghost node is the mirror image through it
         surface = np.clip(wall, inner_lower, inner_upper)
         self._chunks.append((wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, 2.0 * (surface - wall)))
+        self._containers.append(Container(inner_lower.copy(), inner_upper.copy(), thickness))
         # the same walls as convex slabs, for the rigid-body backends' contact
         slabs = [(outer_lower, np.array([outer_upper[0], outer_upper[1], inner_lower[2]]))]
         for d in axes[:-1]:
@@ -289,7 +294,8 @@ class CaseBuilder:
         if domain is None:
             domain = default_domain(position, p.support_radius_m)
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
-                    bodies=list(self._bodies), statics=list(self._statics), structures=structures)
+                    bodies=list(self._bodies), statics=list(self._statics), structures=structures,
+                    containers=list(self._containers))
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:

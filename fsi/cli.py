@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -71,9 +72,46 @@ def cmd_validate(args) -> int:
     return 0 if result.passed or not args.strict else 1
 
 
+def _checkpoint_policy(args):
+    from .checkpoint import CheckpointPolicy
+    if args.checkpoint_every_steps is None and args.checkpoint_every_s is None:
+        return CheckpointPolicy()
+    return CheckpointPolicy(every_steps=args.checkpoint_every_steps, every_wall_s=args.checkpoint_every_s)
+
+
+def _restart(args):
+    """The checkpoint of --restart DIR, after checking the command line agrees with it."""
+    from . import checkpoint
+    given = [flag for flag, value in (("--dp", args.dp), ("--dim", args.dim), ("--out", args.out),
+                                      ("--output-interval", args.output_interval), ("--adapter", args.adapter))
+             if value is not None] + (["scheme options"] if _scheme_options(args) else [])
+    if given:
+        raise ConfigError(f"--restart continues a run with its own settings; drop {', '.join(given)} "
+                          "(only --t-end may extend it)")
+    restart = checkpoint.load(args.restart)
+    if restart.run["name"] != args.name:
+        raise ConfigError(f"{args.restart} is a run of {restart.run['name']!r}, not {args.name!r}")
+    return restart
+
+
 def cmd_run(args) -> int:
-    from .scene import configure, print_summary, run_scene, scenario_entries
+    from .scene import config_from_json, configure, print_summary, run_scene, scenario_entries
     scenarios = scenario_entries()
+    restart = _restart(args) if args.restart is not None else None
+    if restart is not None and restart.run["kind"] == "scenario":
+        entry = scenarios[args.name]
+        config = config_from_json(entry.config_type, restart.run["config"])
+        config = configure(entry, end_time_s=args.t_end, **{k: getattr(config, k) for k in config.__dataclass_fields__})
+        scene = entry.build(config)
+        scene.output_interval_s = restart.run["output_interval_s"]
+        print(f"{args.name}: continuing {args.restart} from t = {restart.time_s:.4g} s "
+              f"(step {restart.scalars['step_count']})", file=sys.stderr)
+        result = run_scene(scene, args.restart, adapter=restart.run["adapter"], progress=sys.stderr.isatty(),
+                           checkpoints=_checkpoint_policy(args), restart=restart)
+        print_summary(result)
+        return 0 if result.status == "completed" else 2
+    if restart is not None:
+        return _run_validation_case(args, restart)
     if args.name in scenarios:
         entry = scenarios[args.name]
         if _scheme_options(args):
@@ -85,7 +123,7 @@ def cmd_run(args) -> int:
         if args.output_interval is not None:
             scene.output_interval_s = args.output_interval
         result = run_scene(scene, args.out or Path("runs") / args.name, adapter=args.adapter,
-                           progress=sys.stderr.isatty())
+                           progress=sys.stderr.isatty(), checkpoints=_checkpoint_policy(args))
         print_summary(result)
         return 0 if result.status == "completed" else 2
     if args.dim is not None:
@@ -93,21 +131,38 @@ def cmd_run(args) -> int:
     return _run_validation_case(args)
 
 
-def _run_validation_case(args) -> int:
+def _run_validation_case(args, restart=None) -> int:
     from .io import RunWriter
+    from .scene import writable_directory
     from .validation import get_case
-    case = get_case(args.name, **_scheme_options(args))
-    _check_adapter(args)
-    out = Path(args.out or Path("runs") / args.name)
-    out.mkdir(parents=True, exist_ok=True)
-    dp = args.dp if args.dp is not None else case.default_dp()
+    if restart is None:
+        scheme, adapter = _scheme_options(args), args.adapter
+        _check_adapter(args)
+        out = writable_directory(args.out or Path("runs") / args.name)
+        case = get_case(args.name, **scheme)
+        dp = args.dp if args.dp is not None else case.default_dp()
+        end = args.t_end or case.end_time_s()
+        interval = args.output_interval or end / 50
+    else:
+        run = restart.run
+        scheme, adapter, dp, interval = run["scheme"], run["adapter"], run["dp"], run["output_interval_s"]
+        out = Path(args.restart)
+        case = get_case(args.name, **scheme)
+        end = args.t_end or run["end_time_s"]
+        print(f"{args.name}: continuing {out} from t = {restart.time_s:.4g} s (step {restart.scalars['step_count']})",
+              file=sys.stderr)
     built = case.build(dp)
-    writer = RunWriter(out / f"{args.name}.h5", built)
-    end = args.t_end or case.end_time_s()
-    interval = args.output_interval or end / 50
+    path = out / f"{args.name}.h5"
+    writer = RunWriter(path, built) if restart is None else RunWriter.resume(path, built, restart.time_s)
+    identity = {"kind": "validation", "name": args.name, "scheme": scheme, "adapter": adapter, "dp": dp,
+                "end_time_s": end, "output_interval_s": interval,
+                "particles": built.state.count if restart is None else restart.run["particles"]}
     result = case.run(end_time_s=end, writer=writer, output_interval_s=interval,
-                      progress=sys.stderr.isatty(), case=built, adapter=args.adapter)
-    (out / "summary.json").write_text(result.to_json())
+                      progress=sys.stderr.isatty(), case=built, adapter=adapter,
+                      checkpoints=_checkpoint_policy(args), run_dir=out, run_identity=identity, restart=restart)
+    partial = out / "summary.json.partial"
+    partial.write_text(result.to_json())
+    os.replace(partial, out / "summary.json")
     print(f"{args.name}: {result.steps} steps to t = {result.sim_time:.4g} s in {result.wall_s:.1f} s; "
           f"{result.status}; output {out / (args.name + '.h5')}")
     print(json.dumps(result.metrics))
@@ -191,6 +246,11 @@ def main(argv=None) -> int:
     run.add_argument("--out", help="output directory (default: runs/NAME)")
     run.add_argument("--dim", type=int, choices=[2, 3], help="2D or 3D, where a scenario offers both")
     run.add_argument("--output-interval", type=float, dest="output_interval", help="frame interval [s]")
+    run.add_argument("--restart", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
+    run.add_argument("--checkpoint-every-steps", type=int, dest="checkpoint_every_steps",
+                     help="write RUN_DIR/checkpoint.h5 every N steps")
+    run.add_argument("--checkpoint-every-s", type=float, dest="checkpoint_every_s",
+                     help="... every S seconds of wall-clock time (default 60 when neither is given)")
     _add_scheme_arguments(run)
     run.set_defaults(handler=cmd_run)
 

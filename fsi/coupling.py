@@ -109,6 +109,23 @@ class BodyCoupling:
     def body_states(self) -> list[BodyState]:
         return [self.adapter.state(i) for i in range(self.body_count)]
 
+    # -- checkpoints --------------------------------------------------------------
+    def save_state(self) -> dict[str, np.ndarray]:
+        """The last wrenches and the poses the rigid groups were last placed at."""
+        keys = sorted(self._orientation)
+        return {"last_forces": self.last_forces, "last_torques": self.last_torques,
+                "last_contact_forces": self.last_contact_forces, "last_contact_torques": self.last_contact_torques,
+                "placed_keys": np.array([f"{kind}:{index}" for kind, index in keys], dtype="S"),
+                "placed_orientation_wxyz": np.array([self._orientation[k] for k in keys]).reshape(-1, 4)}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        for name in ("last_forces", "last_torques", "last_contact_forces", "last_contact_torques"):
+            setattr(self, name, np.array(arrays[name]))
+        for key, orientation in zip(arrays["placed_keys"], arrays["placed_orientation_wxyz"]):
+            kind, index = key.decode().split(":")
+            self._orientation[(kind, int(index))] = np.array(orientation)
+        self._indexed_group = None
+
     # -- fluid forces to the solids --------------------------------------------
     def send_forces(self, state: ParticleState, rates, dt: float) -> None:
         """Eq. 14 wrenches (fluid + DBC contact, from fsi.rates.Rates) to the

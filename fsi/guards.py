@@ -3,6 +3,8 @@ names the cause, the step and the simulated time; fluid that leaves the
 domain is removed and counted, never silently."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .config import DomainBounds, GuardLimits
@@ -74,6 +76,47 @@ def exclude_out_of_band_fluid(state: ParticleState, rho0: float, limits: GuardLi
                "density_kg_m3": state.density[out].copy()}
     state.keep(~out)
     return dropped
+
+
+@dataclass(frozen=True)
+class Container:
+    """An open-topped tank: the box its walls enclose [inner_lower_m,
+    inner_upper_m] (m) and the walls' thickness (m)."""
+
+    inner_lower_m: np.ndarray
+    inner_upper_m: np.ndarray
+    wall_thickness_m: float
+
+    def inside_walls(self, position: np.ndarray, dp: float, dim: int) -> np.ndarray:
+        """Mask of the points deeper than half a spacing into the floor or a
+        side wall: past the first layer of wall particles, where no fluid
+        particle can be unless it is leaking through (above the walls' top,
+        water that overtops is not a leak)."""
+        lower, upper, t = self.inner_lower_m, self.inner_upper_m, self.wall_thickness_m
+        margin = 0.5 * dp
+        axes = (0, 2) if dim == 2 else (0, 1, 2)
+        horizontal = [d for d in axes if d != 2]
+        below_top = position[:, 2] <= upper[2]
+        within_outer = np.ones(len(position), dtype=bool)
+        for d in horizontal:
+            within_outer &= (position[:, d] >= lower[d] - t) & (position[:, d] <= upper[d] + t)
+        within_outer &= position[:, 2] >= lower[2] - t
+        past_inner = position[:, 2] < lower[2] - margin
+        for d in horizontal:
+            past_inner |= (position[:, d] < lower[d] - margin) | (position[:, d] > upper[d] + margin)
+        return below_top & within_outer & past_inner
+
+
+def fluid_inside_walls(state: ParticleState, containers, dp: float, dim: int) -> np.ndarray:
+    """Identities of the fluid particles found inside a container's walls."""
+    if not containers:
+        return np.zeros(0, dtype=np.int64)
+    fluid = np.flatnonzero(state.kind == ParticleKind.FLUID)
+    position = state.position[fluid]
+    leaking = np.zeros(len(fluid), dtype=bool)
+    for container in containers:
+        leaking |= container.inside_walls(position, dp, dim)
+    return state.identity[fluid[leaking]]
 
 
 def remove_escaped_fluid(state: ParticleState, domain: DomainBounds | None) -> int:

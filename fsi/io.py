@@ -23,8 +23,11 @@ Layout of RUN.h5
                     one dataset per quantity, time along the first axis
 
 Series are buffered in memory and appended (resizable datasets) at every
-frame and at the end; every write is followed by a flush, so a run that
-stops early keeps all it wrote up to its last frame.
+frame, every checkpoint and at the end; every write is followed by a flush,
+so a run that stops early, even by SIGKILL, keeps all it wrote up to its
+last frame (the XDMF index lists exactly the frames flushed). A run
+continued from a checkpoint reopens the file and drops what was written
+after the checkpoint (`RunWriter.resume`).
 """
 from __future__ import annotations
 
@@ -107,6 +110,49 @@ class RunWriter:
         self._buffers: dict[str, dict[str, list]] = {}
         self.file.flush()
 
+    @classmethod
+    def resume(cls, path: str | Path, case, time_s: float) -> "RunWriter":
+        """Reopen a run file to continue it from a checkpoint at time_s: the
+        frames and series rows written after that time (by the run that
+        was killed) are dropped, so the continued run appends without gaps
+        or repeats."""
+        writer = cls.__new__(cls)
+        writer.path = Path(path)
+        writer.xdmf_path = writer.path.with_suffix(".xdmf")
+        if not writer.path.exists():
+            from .config import ConfigError
+            raise ConfigError(f"{writer.path} is missing: a checkpoint continues the run file it was written with")
+        writer.file = h5py.File(writer.path, "a")
+        writer.file.attrs["status"] = "running"
+        writer.frames = writer.file.require_group("frames")
+        writer.series = writer.file.require_group("series")
+        writer.body_names = [spec.name for spec in case.bodies]
+        later = [key for key in writer.frames if writer.frames[key].attrs["time_s"] > time_s + 1e-12]
+        for key in later:
+            del writer.frames[key]
+        kept = sorted(writer.frames)
+        if kept != [f"{i:06d}" for i in range(len(kept))]:
+            raise ValueError(f"{writer.path}: frames are not numbered 0..{len(kept) - 1}; the file was not "
+                             "written by fsi's RunWriter")
+        writer._frame_index = len(kept)
+        writer._frame_times = [float(writer.frames[k].attrs["time_s"]) for k in kept]
+        groups = [writer.series[name] for name in writer.series]
+        if "bodies" in writer.file:
+            groups.append(writer.file["bodies"])
+        for group in groups:
+            if "time_s" not in group:
+                continue
+            rows = int(np.searchsorted(group["time_s"][...], time_s + 1e-12, side="right"))
+            for dataset in group.values():
+                if dataset.maxshape[0] is None:
+                    dataset.resize(rows, axis=0)
+                else:
+                    raise ValueError(f"{writer.path}: series {group.name} cannot be continued (not resizable)")
+        writer._buffers = {}
+        writer.file.flush()
+        writer._write_xdmf()
+        return writer
+
     # -- particles -------------------------------------------------------------
     def write_frame(self, simulation) -> None:
         state = simulation.state
@@ -116,6 +162,7 @@ class RunWriter:
         group.attrs["step"] = simulation.step_count
         group.attrs["removed_fluid"] = simulation.removed_fluid
         group.attrs["excluded_fluid"] = simulation.excluded_fluid
+        group.attrs["leaked_fluid"] = simulation.leaked_fluid
         data = {"position": state.position, "velocity": state.velocity, "density": state.density,
                 "pressure": pressure(state.density, p.reference_density_kg_m3, p.tait_b_pa, p.eos_gamma),
                 "kind": state.kind, "group": state.group, "identity": state.identity}
@@ -150,7 +197,9 @@ class RunWriter:
             "contact_force_n": coupling.last_contact_forces, "contact_torque_nm": coupling.last_contact_torques})
 
     def write_series(self, name: str, columns: dict[str, np.ndarray]) -> None:
-        """A whole series at once (validation cases)."""
+        """A whole series at once (validation cases); replaces one of that name."""
+        if name in self.series:
+            del self.series[name]
         for key, values in columns.items():
             self._buffers.setdefault(name, {}).setdefault(key, []).extend(np.asarray(v, dtype=float) for v in values)
         self.flush_series()
@@ -181,6 +230,7 @@ class RunWriter:
         self.file.attrs["sim_time_s"] = summary.sim_time_s
         self.file.attrs["removed_fluid"] = summary.removed_fluid
         self.file.attrs["excluded_fluid"] = summary.excluded_fluid
+        self.file.attrs["leaked_fluid"] = summary.leaked_fluid
         self.file.close()
 
     # -- XDMF ------------------------------------------------------------------
@@ -231,10 +281,10 @@ def xdmf_for(h5: h5py.File, h5_name: str) -> str:
 
 
 def open_run(path: str | Path) -> h5py.File:
-    """Open a run file (or the one .h5 in a run directory) read-only."""
+    """Open a run file (or the one run .h5 in a run directory, its checkpoint aside) read-only."""
     path = Path(path)
     if path.is_dir():
-        files = sorted(path.glob("*.h5"))
+        files = sorted(p for p in path.glob("*.h5") if p.name != "checkpoint.h5")     # fsi.checkpoint's file
         if len(files) != 1:
             raise FileNotFoundError(f"{path} holds {len(files)} .h5 files; name the one to open")
         path = files[0]

@@ -25,7 +25,8 @@ import numpy as np
 
 from .case import Case
 from .config import ConfigError, GuardLimits, RunControl
-from .io import RunWriter, _jsonable
+from .checkpoint import Checkpoint, CheckpointPolicy, Checkpointer, restore
+from .io import RunWriter, _jsonable, parameters_json
 from .measurements import Measurement
 from .neighbors import CellList
 from .system import RunSummary, Simulation
@@ -113,6 +114,13 @@ class _Sampler:
             if self.writer is not None:
                 self.writer.append_series(measurement.name, row)
 
+    def checkpoint_state(self) -> dict:
+        return {"series": self.series, "bodies": self.bodies, "next": self._next, "last": self._last_sample_s}
+
+    def restore_state(self, state: dict) -> None:
+        self.series, self.bodies = state["series"], state["bodies"]
+        self._next, self._last_sample_s = state["next"], state["last"]
+
     def stacked(self):
         series = {name: {k: np.stack(v) for k, v in columns.items()} for name, columns in self.series.items()
                   if columns}
@@ -145,6 +153,7 @@ class SceneResult:
     run_dir: Path
     removed_fluid: int = 0
     excluded_fluid: int = 0
+    leaked_fluid: int = 0
 
     def as_dict(self) -> dict:
         def clean(value):
@@ -159,13 +168,12 @@ class SceneResult:
         return clean({"scenario": self.name, "status": self.status, "particles": self.particles,
                       "steps": self.steps, "sim_time_s": self.sim_time_s, "wall_s": self.wall_s,
                       "removed_fluid": self.removed_fluid, "excluded_fluid": self.excluded_fluid,
+                      "leaked_fluid": self.leaked_fluid,
                       "headline": self.headline, "run_dir": str(self.run_dir)})
 
 
-def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, progress: bool = False,
-              end_time_s: float | None = None) -> SceneResult:
-    """Run a scene into run_dir (created); the HDF5 file is closed, with its
-    status, whatever happens, and summary.json is written at the end."""
+def writable_directory(run_dir: str | Path) -> Path:
+    """run_dir, created, after a test that a file can be written in it."""
     run_dir = Path(run_dir)
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -174,18 +182,53 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
         probe.unlink()
     except OSError as error:
         raise ConfigError(f"output directory {str(run_dir)!r} cannot be written: {error.strerror or error}") from None
+    return run_dir
+
+
+def config_from_json(config_type: type, values: dict):
+    """A scenario config back from the JSON of a run file or checkpoint."""
+    default = config_type()
+    changes = {}
+    for f in dataclasses.fields(default):
+        if f.name in values:
+            value = values[f.name]
+            changes[f.name] = tuple(value) if isinstance(getattr(default, f.name), tuple) else value
+    return dataclasses.replace(default, **changes)
+
+
+def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, progress: bool = False,
+              end_time_s: float | None = None, checkpoints: CheckpointPolicy | None = CheckpointPolicy(),
+              restart: Checkpoint | None = None) -> SceneResult:
+    """Run a scene into run_dir (created); the HDF5 file is closed, with its
+    status, whatever happens, and summary.json is written at the end.
+    checkpoints: when to write RUN_DIR/checkpoint.h5 (None: never);
+    restart: a checkpoint of this scene to continue from (fsi.checkpoint)."""
+    run_dir = writable_directory(run_dir)
     end = end_time_s if end_time_s is not None else scene.end_time_s
     case = scene.case
-    particles = case.state.count
     simulation = Simulation(case, guards=scene.guards, adapter=adapter if case.bodies else None)
-    writer = RunWriter(run_dir / f"{scene.name}.h5", case, config=scene.config, seed=scene.seed)
+    h5_path = run_dir / f"{scene.name}.h5"
+    if restart is None:
+        particles = case.state.count
+        writer = RunWriter(h5_path, case, config=scene.config, seed=scene.seed)
+    else:
+        particles = restart.run["particles"]
+        writer = RunWriter.resume(h5_path, case, restart.time_s)
     sampler = _Sampler(scene, writer)
     summary = None
     try:
-        sampler(simulation)
+        checkpointer = None
+        if checkpoints is not None:
+            identity = {"kind": "scenario", "name": scene.name, "config": json.loads(parameters_json(scene.config)),
+                        "adapter": adapter, "output_interval_s": scene.output_interval_s, "particles": particles}
+            checkpointer = Checkpointer(run_dir, checkpoints, identity, observers=[sampler])
+        if restart is None:
+            sampler(simulation)
+        else:
+            restore(simulation, restart, observers=[sampler])
         control = RunControl(end_time_s=end, output_interval_s=min(scene.output_interval_s, end),
                              progress_bar=progress)
-        summary = simulation.run(control, observers=[sampler], writer=writer)
+        summary = simulation.run(control, observers=[sampler], writer=writer, checkpointer=checkpointer)
         sampler.finish(simulation)
         if simulation.excluded_log:
             log = simulation.excluded_log
@@ -206,7 +249,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
         headline.update(scene.summarise(RunRecord(case, summary, series, bodies, run_dir)))
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"
     result = SceneResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
-                         headline, run_dir, summary.removed_fluid, summary.excluded_fluid)
+                         headline, run_dir, summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid)
     # whole or absent, never half written: an ensemble trusts a summary that parses
     partial = run_dir / "summary.json.partial"
     partial.write_text(json.dumps(result.as_dict(), indent=2) + "\n")
@@ -217,7 +260,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
 def print_summary(result: SceneResult, stream=sys.stdout) -> None:
     print(f"{result.name}: {result.particles} particles, {result.steps} steps to t = {result.sim_time_s:.4g} s "
           f"in {result.wall_s:.1f} s; {result.status}; fluid particles left the domain: {result.removed_fluid}, "
-          f"excluded for density: {result.excluded_fluid}", file=stream)
+          f"excluded for density: {result.excluded_fluid}, found inside a wall: {result.leaked_fluid}", file=stream)
     scalars = {k: v for k, v in result.headline.items() if not isinstance(v, (list, dict))}
     width = max((len(k) for k in scalars), default=0) + 2
     for key, value in scalars.items():

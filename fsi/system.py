@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from .case import Case
 from .config import GuardLimits, RunControl, WallTreatment
 from .guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, exclude_out_of_band_fluid,
-                     remove_escaped_fluid)
+                     fluid_inside_walls, remove_escaped_fluid)
 from .integrators import make_integrator
 from .backends import DEFAULT_BACKEND, make_adapter
 from .bodies import RigidBodyAdapter
@@ -54,6 +54,7 @@ class RunSummary:
     status: str = "completed"
     excluded_fluid: int = 0
     blow_up: str | None = None
+    leaked_fluid: int = 0             # fluid particles found inside a tank's walls
     extra: dict = field(default_factory=dict)
 
 
@@ -83,8 +84,12 @@ class Simulation:
         self.excluded_fluid = 0         # fluid particles dropped for leaving the density band
         #: one entry per step that excluded particles: time_s, identity, position_m, density_kg_m3
         self.excluded_log: list[dict] = []
+        #: identities of the fluid particles ever found inside a tank's walls (leaks)
+        self.leaked_identities: set[int] = set()
         self.initial_fluid = int(self.state.fluid.sum())
         self.last_dt = 0.0
+        #: simulated time of the next particle frame (None until a run with output starts)
+        self.next_output_s: float | None = None
         self.timings = StepTimings()
         self.cells: CellList | None = None
         self.rates: Rates | None = None
@@ -145,7 +150,16 @@ class Simulation:
                 self.state.density_previous *= self.state.density / before
             self._timed("fluid_forces", run)
 
+    @property
+    def leaked_fluid(self) -> int:
+        """Fluid particles that have been inside a tank's walls (fsi.guards.Container)."""
+        return len(self.leaked_identities)
+
     def _guard(self) -> None:
+        if self.case.containers:
+            self.leaked_identities.update(fluid_inside_walls(self.state, self.case.containers,
+                                                             self.parameters.particle_spacing_m,
+                                                             self.parameters.dim).tolist())
         removed = remove_escaped_fluid(self.state, self.case.domain)
         excluded = exclude_out_of_band_fluid(self.state, self.parameters.reference_density_kg_m3, self.guards,
                                              self.excluded_fluid, self.initial_fluid, self.step_count, self.time_s)
@@ -167,32 +181,59 @@ class Simulation:
         setattr(self.timings, phase, getattr(self.timings, phase) + wallclock.perf_counter() - start)
         return result
 
+    # -- checkpoints ---------------------------------------------------------
+    def checkpoint_scalars(self) -> dict:
+        """Everything but the arrays that a restart needs (fsi.checkpoint)."""
+        return {"time_s": self.time_s, "step_count": self.step_count, "removed_fluid": self.removed_fluid,
+                "excluded_fluid": self.excluded_fluid, "initial_fluid": self.initial_fluid,
+                "last_dt": self.last_dt, "next_output_s": self.next_output_s,
+                "leaked_identities": sorted(self.leaked_identities),
+                "integrator_steps": getattr(self.integrator, "steps_taken", None)}
+
+    def restore_scalars(self, scalars: dict) -> None:
+        for name in ("time_s", "step_count", "removed_fluid", "excluded_fluid", "initial_fluid", "last_dt",
+                     "next_output_s"):
+            setattr(self, name, scalars[name])
+        self.leaked_identities = set(scalars["leaked_identities"])
+        if scalars["integrator_steps"] is not None:
+            self.integrator.steps_taken = scalars["integrator_steps"]
+        self.cells = self.rates = None
+
     # -- running -------------------------------------------------------------
-    def run(self, control: RunControl, observers=(), writer=None) -> RunSummary:
+    def run(self, control: RunControl, observers=(), writer=None, checkpointer=None) -> RunSummary:
         """Step until control.end_time_s. Each observer is called as
         observer(simulation) after every step; the writer, if any, gets
-        frames every output interval. A blow-up ends the run: the summary
-        says why, and all output written so far is kept."""
+        frames every output interval; the checkpointer, if any, writes
+        checkpoints when its policy says so (and one at the end). A
+        simulation restored from a checkpoint continues where it stopped.
+        A blow-up ends the run: the summary says why, and all output
+        written so far is kept."""
         start = wallclock.perf_counter()
-        next_output = 0.0
-        progress = _progress_bar(control)
+        steps_at_start = self.step_count
+        progress = _progress_bar(control, self.time_s)
         status, blow_up = "completed", None
+        writing = writer is not None and control.output_interval_s is not None
         try:
-            if writer is not None and control.output_interval_s is not None:
+            if writing and self.next_output_s is None:
                 self._timed("output", writer.write_frame, self)
-                next_output = control.output_interval_s
+                self.next_output_s = control.output_interval_s
             while self.time_s < control.end_time_s - 1e-12:
                 dt = self.step()
                 for observer in observers:
                     observer(self)
-                if writer is not None and control.output_interval_s is not None and self.time_s >= next_output - 1e-12:
+                if writing and self.time_s >= self.next_output_s - 1e-12:
                     self._timed("output", writer.write_frame, self)
-                    next_output += control.output_interval_s
+                    self.next_output_s += control.output_interval_s
+                if checkpointer is not None and checkpointer.due(self):
+                    self._timed("output", checkpointer.save, self, writer)
                 if progress is not None:
                     progress.update(dt)
                     elapsed = wallclock.perf_counter() - start
-                    progress.set_postfix(step=self.step_count, steps_per_s=f"{self.step_count / max(elapsed, 1e-9):.0f}",
+                    progress.set_postfix(step=self.step_count,
+                                         steps_per_s=f"{(self.step_count - steps_at_start) / max(elapsed, 1e-9):.0f}",
                                          refresh=False)
+            if checkpointer is not None:
+                checkpointer.save(self, writer)     # the end: a later run may go on from here
         except SimulationBlowUp as error:
             status, blow_up = "blow-up", str(error)
             if writer is not None and control.output_interval_s is not None:
@@ -204,12 +245,12 @@ class Simulation:
         return RunSummary(steps=self.step_count, sim_time_s=self.time_s,
                           wall_s=wallclock.perf_counter() - start,
                           removed_fluid=self.removed_fluid, status=status, blow_up=blow_up,
-                          excluded_fluid=self.excluded_fluid)
+                          excluded_fluid=self.excluded_fluid, leaked_fluid=self.leaked_fluid)
 
 
-def _progress_bar(control: RunControl):
+def _progress_bar(control: RunControl, start_s: float = 0.0):
     if not control.progress_bar:
         return None
     from tqdm import tqdm
-    return tqdm(total=control.end_time_s, unit="s(sim)", bar_format=
+    return tqdm(total=control.end_time_s, initial=start_s, unit="s(sim)", bar_format=
                 "{l_bar}{bar}| {n:.4f}/{total:.4f} s [{elapsed}<{remaining}, {postfix}]")

@@ -7,7 +7,8 @@ breakwater is an impermeable core of slope 1:cot_alpha under an armour layer
 of square blocks (one mesh of many blocks) standing off the core with gaps
 between them, so the water flows through the armour. Gauges above the slope
 give the run-up (the highest wet elevation above still water); tracer
-particles starting in front of the armour are followed through the gaps.
+particles starting in the gaps of the armour layer below still water are
+followed as the waves drive them through it.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from fsi.waves import PistonRegularWaves
 @dataclass(frozen=True)
 class BreakwaterConfig:
     particle_spacing_m: float = 0.01       # dp [m]
-    end_time_s: float = 6.0                # [s]
+    end_time_s: float = 5.0                # [s] three periods after the ramp and the travel to the toe
     water_depth_m: float = 0.25            # still water [m]
     wave_height_m: float = 0.06            # target regular wave height [m]
     wave_period_s: float = 1.0             # [s]
@@ -90,7 +91,9 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
 
     runup = SurfaceGauges.along("slope", toe, crest_start + config.crest_width_m, 2 * dp, slope_ground, top)
     incident = SurfaceGauges.wave_gauge("incident_gauge", 0.5 * toe, 0.0, top)
-    tracers = Tracers.in_box("tracers", case, (toe - 0.3, -1.0, d - 0.1), (toe, 1.0, d), config.tracer_count,
+    # tracers start in the armour layer below still water, in the gaps between the blocks
+    armour_top = d * config.slope_cot
+    tracers = Tracers.in_box("tracers", case, (toe, -1.0, 0.0), (toe + armour_top, 1.0, d), config.tracer_count,
                              seed=config.seed)
 
     def summarise(record: RunRecord) -> dict:
@@ -98,12 +101,14 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
         incident_eta = record.series["incident_gauge"]["elevation_m"][:, 0] - d
         settled = record.series["incident_gauge"]["time_s"] > 2 * config.wave_period_s
         path = record.series["tracers"]["position_m"]
-        through = np.nanmax(path[:, :, 0], axis=0) > toe + config.block_size_m + 2 * config.block_gap_m
+        # a tracer that went at least one block length up or down the slope passed a gap
+        excursion = np.nanmax(path[:, :, 0], axis=0) - np.nanmin(path[:, :, 0], axis=0)
+        through = excursion > config.block_size_m + config.block_gap_m
         return {"run_up_m": float(np.nanmax(elevation) - d) if np.isfinite(elevation).any() else float("nan"),
                 "paddle_stroke_m": paddle_motion.stroke_m,
                 "incident_wave_height_m": float(np.nanmax(incident_eta[settled]) - np.nanmin(incident_eta[settled]))
                 if settled.any() else float("nan"),
-                "tracers_into_armour": int(np.count_nonzero(through))}
+                "tracers_through_a_gap": int(np.count_nonzero(through))}
 
     return Scene("breakwater", case, config, config.end_time_s, config.output_interval_s,
                  config.sample_interval_s, [runup, incident, tracers], summarise, seed=config.seed)

@@ -29,11 +29,11 @@ from fsi.waves import GoringSolitaryWave
 @dataclass(frozen=True)
 class OffshorePlatformConfig:
     particle_spacing_m: float = 0.0125     # dp [m]
-    end_time_s: float = 2.2                # [s]
+    end_time_s: float = 1.9                # [s] the crest passes the platform at about 1.4 s
     water_depth_m: float = 0.1             # [m]
     wave_height_m: float = 0.04            # solitary wave [m]
     flume_width_m: float = 0.15            # [m]
-    flume_length_m: float = 1.6            # paddle rest position to the far wall [m]
+    flume_length_m: float = 1.4            # paddle rest position to the far wall [m]
     platform_x_m: float = 0.95             # upstream leg axis [m]
     leg_spacing_m: float = 0.2             # between the two leg axes, along the flume [m]
     leg_diameter_m: float = 0.0375         # [m]

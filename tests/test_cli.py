@@ -64,7 +64,7 @@ def test_unwritable_output_is_a_clear_error(capsys, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     assert main(["run", "dambreak2d", "--out", str(blocker / "sub"), "--dp", str(A / 10), "--t-end", "0.001"]) == 2
-    assert "cannot write output" in capsys.readouterr().err
+    assert "cannot be written: Not a directory" in capsys.readouterr().err
 
 
 def test_unknown_backend_is_refused_before_any_compute(capsys):

@@ -71,6 +71,12 @@ class Recorder:
             self.rows.append(row)
             self._next += self.interval_s
 
+    def checkpoint_state(self) -> dict:
+        return {"rows": self.rows, "next": self._next}
+
+    def restore_state(self, state: dict) -> None:
+        self.rows, self._next = state["rows"], state["next"]
+
     def column(self, name: str) -> np.ndarray:
         return np.array([row[name] for row in self.rows])
 
@@ -104,19 +110,30 @@ class ValidationCase:
     def run(self, dp: float | None = None, end_time_s: float | None = None, writer=None,
             output_interval_s: float | None = None, progress: bool = False,
             plot_path: Path | None = None, case: Case | None = None,
-            adapter: str | None = None) -> ValidationResult:
+            adapter: str | None = None, checkpoints=None, run_dir: Path | None = None,
+            run_identity: dict | None = None, restart=None) -> ValidationResult:
         """Build (or take the given `case`), run, record and judge; `adapter`
-        names the rigid-body backend for cases with bodies (default builtin)."""
+        names the rigid-body backend for cases with bodies (default builtin).
+        checkpoints (a CheckpointPolicy), with run_dir and run_identity (what
+        a restart rebuilds from), writes checkpoints; restart continues from one."""
+        from ..checkpoint import Checkpointer, restore
         if case is None:
             case = self.build(dp if dp is not None else self.default_dp())
         dp = case.parameters.particle_spacing_m
-        particles = case.state.count          # at the start: leaving fluid is removed
+        # at the start: leaving fluid is removed
+        particles = case.state.count if restart is None else restart.run["particles"]
         simulation = Simulation(case, adapter=adapter if case.bodies else None)
         recorder = self.recorder(case)
-        recorder(simulation)
+        if restart is None:
+            recorder(simulation)
+        else:
+            restore(simulation, restart, observers=[recorder])
+        checkpointer = None
+        if checkpoints is not None and run_dir is not None:
+            checkpointer = Checkpointer(run_dir, checkpoints, run_identity or {}, observers=[recorder])
         control = RunControl(end_time_s=end_time_s or self.end_time_s(),
                              output_interval_s=output_interval_s, progress_bar=progress)
-        summary = simulation.run(control, observers=[recorder], writer=writer)
+        summary = simulation.run(control, observers=[recorder], writer=writer, checkpointer=checkpointer)
         if writer is not None:
             writer.write_series(self.name, {k: recorder.column(k) for k in recorder.rows[0]})
             writer.close(summary)
@@ -129,7 +146,7 @@ class ValidationCase:
             metrics=metrics, reference=reference,
             passed=bool(passed and summary.status == "completed"),
             status=summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}",
-            notes={"removed_fluid": summary.removed_fluid, "timings_s": simulation.timings.as_dict()})
+            notes={"removed_fluid": summary.removed_fluid, "leaked_fluid": summary.leaked_fluid, "timings_s": simulation.timings.as_dict()})
 
 
 def mean_relative_error(simulated: np.ndarray, expected: np.ndarray) -> float:
