@@ -1,4 +1,4 @@
-"""Command line: fsi list | run | plot | validate | bench | ensemble."""
+"""Command line: fsi list | run | plot | validate | bench | ensemble | study."""
 from __future__ import annotations
 
 import argparse
@@ -227,6 +227,28 @@ def cmd_ensemble(args) -> int:
     return 0 if not failed else 3
 
 
+def cmd_study(args) -> int:
+    from .study import plan, run_study
+
+    def floats(text):
+        try:
+            return [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise ConfigError(f"--dp takes numbers separated by commas, got {text!r}") from None
+    points = plan(args.case, floats(args.dp) if args.dp else None,
+                  [v.strip() for v in args.variants.split(",")] if args.variants else None)
+    out = Path(args.out or Path("runs") / f"study_{args.case}")
+
+    def show(row):
+        figures = ", ".join(f"{k} {v:.4g}" for k, v in row.items() if k.endswith("_error")
+                            and isinstance(v, float))
+        print(f"{row['variant']:<11} dp {row['dp']:<9.4g} {row.get('particles', '-'):>7} particles "
+              f"{row.get('wall_s', float('nan')):8.1f} s  {row['status']}  {figures}", flush=True)
+    run_study(args.case, points, out, progress=show)
+    print(f"table: {out / 'study.csv'}; charts: {out}/study_*.png")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="fsi", description="SPH fluid-structure interaction")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -279,6 +301,15 @@ def main(argv=None) -> int:
     members.add_argument("--t-end", type=float, dest="t_end", help="simulated end time [s] for every member")
     members.add_argument("--adapter", help="rigid-body backend: builtin (default) or pybullet")
     members.set_defaults(handler=cmd_ensemble)
+
+    study = commands.add_parser("study", help="a validation case over resolutions and scheme variants: "
+                                "error against wall time")
+    study.add_argument("case")
+    study.add_argument("--dp", help="particle spacings, comma separated (default: the case's x 2, 1.5, 1)")
+    study.add_argument("--variants", help="comma separated, from: baseline, wendland, cubic, no_shepard, "
+                       "diffusion, symplectic, mdbc (default: baseline at every dp, three more at the coarsest)")
+    study.add_argument("--out", help="output directory (default runs/study_CASE)")
+    study.set_defaults(handler=cmd_study)
 
     args = parser.parse_args(argv)
     try:

@@ -118,7 +118,9 @@ def check_whole_frames(path, at_least):
 
 def test_sigkill_at_any_moment_keeps_every_finished_frame_and_restart_completes_the_run(tmp_path):
     reference = tmp_path / "uninterrupted"
-    subprocess.run(COMMAND + ["--out", str(reference)], check=True, capture_output=True)
+    # cwd away from the checkout: `python -m` puts the working directory first on
+    # sys.path, and the source tree's fsi/ is not the installed package
+    subprocess.run(COMMAND + ["--out", str(reference)], check=True, capture_output=True, cwd=tmp_path)
     run_dir = tmp_path / "killed"
     kills = 0
     for delay in (0.4, 1.3, 2.1):
@@ -128,7 +130,7 @@ def test_sigkill_at_any_moment_keeps_every_finished_frame_and_restart_completes_
                        "--checkpoint-every-steps", "100"]
         else:
             command = COMMAND + ["--out", str(run_dir)]
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
         started = time.time()
         while not (run_dir / "dambreak2d.xdmf").exists() and time.time() - started < 120:
             time.sleep(0.05)                        # the run is up: it has written its first frame
@@ -145,7 +147,7 @@ def test_sigkill_at_any_moment_keeps_every_finished_frame_and_restart_completes_
             shutil.rmtree(run_dir)                  # killed before its first checkpoint: start again
     assert kills >= 2
     if not (run_dir / checkpoint.FILE_NAME).exists():
-        subprocess.run(COMMAND + ["--out", str(run_dir)], check=True, capture_output=True)
+        subprocess.run(COMMAND + ["--out", str(run_dir)], check=True, capture_output=True, cwd=tmp_path)
     else:
         assert main(["run", "dambreak2d", "--restart", str(run_dir)]) == 0
     times = check_whole_frames(run_dir / "dambreak2d.h5", 31)

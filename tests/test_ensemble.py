@@ -133,7 +133,7 @@ def test_the_command_against_a_dask_scheduler_and_worker_started_by_hand(tmp_pat
     scheduler_file = tmp_path / "scheduler.json"
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(scheduler_file)],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
     worker = None
     try:
         deadline = time.time() + 60
@@ -142,7 +142,8 @@ def test_the_command_against_a_dask_scheduler_and_worker_started_by_hand(tmp_pat
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  cwd=tmp_path)   # not the checkout: its fsi/ would shadow the installed one
         out = tmp_path / "ens"
         code = main(["ensemble", "car_park", "--param", "flotation_depth_full_m=0.5,0.6", "--dp", "0.02",
                      "--t-end", "0.004", "--scheduler", address, "--out", str(out)])
