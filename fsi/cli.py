@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -132,7 +131,7 @@ def cmd_run(args) -> int:
 
 
 def _run_validation_case(args, restart=None) -> int:
-    from .io import RunWriter
+    from .io import RunWriter, write_text_atomic
     from .scene import writable_directory
     from .validation import get_case
     if restart is None:
@@ -160,9 +159,7 @@ def _run_validation_case(args, restart=None) -> int:
     result = case.run(end_time_s=end, writer=writer, output_interval_s=interval,
                       progress=sys.stderr.isatty(), case=built, adapter=adapter,
                       checkpoints=_checkpoint_policy(args), run_dir=out, run_identity=identity, restart=restart)
-    partial = out / "summary.json.partial"
-    partial.write_text(result.to_json())
-    os.replace(partial, out / "summary.json")
+    write_text_atomic(out / "summary.json", result.to_json())
     print(f"{args.name}: {result.steps} steps to t = {result.sim_time:.4g} s in {result.wall_s:.1f} s; "
           f"{result.status}; output {out / (args.name + '.h5')}")
     print(json.dumps(result.metrics))

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .config import ConfigError
+from .io import write_rows_csv, write_text_atomic
 
 MANIFEST = "ensemble.json"
 TABLE = "ensemble.csv"
@@ -305,7 +306,7 @@ def _write_manifest(out_dir: Path, scenario, shared, adapter, members, samples, 
         raise ConfigError(f"output directory {str(out_dir)!r} cannot be written: {error.strerror or error}") from None
     manifest = {"scenario": scenario, "shared": shared, "adapter": adapter, "samples": samples, "seed": seed,
                 "members": [{"index": m.index, "parameters": m.parameters} for m in members]}
-    _atomic_write(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+    write_text_atomic(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
 
 
 def _read_manifest(out_dir: Path) -> dict:
@@ -315,12 +316,6 @@ def _read_manifest(out_dir: Path) -> dict:
         raise ConfigError(f"{out_dir} holds no ensemble ({MANIFEST} is missing): nothing to resume") from None
     except ValueError as error:
         raise ConfigError(f"{out_dir / MANIFEST} is not valid JSON ({error})") from None
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text)
-    os.replace(partial, path)
 
 
 def _row(member: Member, summary: dict | None, error: str | None, attempts: int) -> dict:
@@ -337,16 +332,8 @@ def _row(member: Member, summary: dict | None, error: str | None, attempts: int)
 
 
 def _write_table(out_dir: Path, members, rows: dict) -> None:
-    table = [rows.get(m.index) or {"member": m.name, "status": "pending", **m.parameters} for m in members]
-    columns: list[str] = []
-    for row in table:
-        columns.extend(k for k in row if k not in columns)
-    partial = out_dir / (TABLE + ".partial")
-    with open(partial, "w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(table)
-    os.replace(partial, out_dir / TABLE)
+    write_rows_csv(out_dir / TABLE, [rows.get(m.index) or {"member": m.name, "status": "pending", **m.parameters}
+                                     for m in members])
 
 
 def read_table(out_dir: str | Path) -> list[dict]:

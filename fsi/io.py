@@ -75,6 +75,29 @@ def parameters_json(parameters) -> str:
     return json.dumps(_jsonable(parameters))
 
 
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write a file whole or not at all: a partial file beside it, then a
+    rename (a kill mid-write leaves the previous version, never half of one)."""
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text)
+    os.replace(partial, path)
+
+
+def write_rows_csv(path: str | Path, rows: list[dict]) -> None:
+    """Rows of dicts as CSV (the union of their keys, in order of appearance), atomically."""
+    import csv
+    import io
+    columns: list[str] = []
+    for row in rows:
+        columns.extend(k for k in row if k not in columns)
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(path, text.getvalue())
+
+
 _COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
 
 #: per-frame particle datasets: (name, XDMF attribute type or None for the geometry)
@@ -238,10 +261,7 @@ class RunWriter:
         """The frames as a temporal collection of point clouds (XDMF 3), each
         attribute a reference into the HDF5 file; written to a temporary name
         and renamed, so the file on disk is always complete."""
-        text = xdmf_for(self.file, self.path.name)
-        temporary = self.xdmf_path.with_suffix(".xdmf.tmp")
-        temporary.write_text(text)
-        os.replace(temporary, self.xdmf_path)
+        write_text_atomic(self.xdmf_path, xdmf_for(self.file, self.path.name))
 
 
 def _xdmf_type(dtype: np.dtype) -> tuple[str, int]:

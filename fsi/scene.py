@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +25,7 @@ import numpy as np
 from .case import Case
 from .config import ConfigError, GuardLimits, RunControl
 from .checkpoint import Checkpoint, CheckpointPolicy, Checkpointer, restore
-from .io import RunWriter, _jsonable, parameters_json
+from .io import RunWriter, _jsonable, parameters_json, write_text_atomic
 from .measurements import Measurement
 from .neighbors import CellList
 from .system import RunSummary, Simulation
@@ -251,9 +250,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
     result = SceneResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
                          headline, run_dir, summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid)
     # whole or absent, never half written: an ensemble trusts a summary that parses
-    partial = run_dir / "summary.json.partial"
-    partial.write_text(json.dumps(result.as_dict(), indent=2) + "\n")
-    os.replace(partial, run_dir / "summary.json")
+    write_text_atomic(run_dir / "summary.json", json.dumps(result.as_dict(), indent=2) + "\n")
     return result
 
 

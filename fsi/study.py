@@ -14,13 +14,12 @@ Numba's compilation (or loading its cache) stays out of the wall times.
 """
 from __future__ import annotations
 
-import csv
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from .config import ConfigError
+from .io import write_rows_csv
 
 #: scheme variants: name -> the options it changes from the case's own scheme
 VARIANTS: dict[str, dict] = {
@@ -83,23 +82,11 @@ def run_study(case_name: str, points: list[StudyPoint], out_dir: str | Path, pro
         except ConfigError as error:            # e.g. a dp the case's geometry refuses
             row = {"variant": point.variant, "dp": point.dp, "status": f"refused: {error}"}
         rows.append(row)
-        _write_csv(out_dir / "study.csv", rows)
+        write_rows_csv(out_dir / "study.csv", rows)
         if progress is not None:
             progress(row)
     plot_study(out_dir, case_name, rows)
     return rows
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    columns: list[str] = []
-    for row in rows:
-        columns.extend(k for k in row if k not in columns)
-    partial = path.with_name(path.name + ".partial")
-    with open(partial, "w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(partial, path)
 
 
 def pareto_front(points: list[tuple[float, float]]) -> list[int]:
