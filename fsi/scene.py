@@ -153,6 +153,17 @@ class SceneResult:
     removed_fluid: int = 0
     excluded_fluid: int = 0
     leaked_fluid: int = 0
+    #: wall-clock seconds by phase of the step (fsi.system.StepTimings); the
+    #: rest of wall_s is the instruments and the loop itself
+    timings_s: dict = field(default_factory=dict)
+
+    def phase_shares(self) -> dict[str, float]:
+        """Each phase's share of the run's wall time, 'other' the remainder."""
+        if not self.wall_s > 0:
+            return {}
+        shares = {name: seconds / self.wall_s for name, seconds in self.timings_s.items()}
+        shares["other"] = max(0.0, 1.0 - sum(shares.values()))
+        return shares
 
     def as_dict(self) -> dict:
         def clean(value):
@@ -167,7 +178,8 @@ class SceneResult:
         return clean({"scenario": self.name, "status": self.status, "particles": self.particles,
                       "steps": self.steps, "sim_time_s": self.sim_time_s, "wall_s": self.wall_s,
                       "removed_fluid": self.removed_fluid, "excluded_fluid": self.excluded_fluid,
-                      "leaked_fluid": self.leaked_fluid,
+                      "leaked_fluid": self.leaked_fluid, "timings_s": self.timings_s,
+                      "phase_shares": self.phase_shares(),
                       "headline": self.headline, "run_dir": str(self.run_dir)})
 
 
@@ -248,7 +260,8 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
         headline.update(scene.summarise(RunRecord(case, summary, series, bodies, run_dir)))
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"
     result = SceneResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
-                         headline, run_dir, summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid)
+                         headline, run_dir, summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid,
+                         simulation.timings.as_dict())
     # whole or absent, never half written: an ensemble trusts a summary that parses
     write_text_atomic(run_dir / "summary.json", json.dumps(result.as_dict(), indent=2) + "\n")
     return result
@@ -258,6 +271,10 @@ def print_summary(result: SceneResult, stream=sys.stdout) -> None:
     print(f"{result.name}: {result.particles} particles, {result.steps} steps to t = {result.sim_time_s:.4g} s "
           f"in {result.wall_s:.1f} s; {result.status}; fluid particles left the domain: {result.removed_fluid}, "
           f"excluded for density: {result.excluded_fluid}, found inside a wall: {result.leaked_fluid}", file=stream)
+    shares = result.phase_shares()
+    if shares:
+        print("  wall time by phase: " + ", ".join(f"{name.replace('_', ' ')} {share:.0%}"
+                                                   for name, share in shares.items()), file=stream)
     scalars = {k: v for k, v in result.headline.items() if not isinstance(v, (list, dict))}
     width = max((len(k) for k in scalars), default=0) + 2
     for key, value in scalars.items():

@@ -62,6 +62,11 @@ def test_scenario_runs_a_few_steps_into_a_complete_run_directory(name, tmp_path,
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["steps"] >= 3
     assert summary["particles"] == scene.case.state.count
+    # the run says where its time went: the phases and the rest add up to the whole
+    assert set(summary["phase_shares"]) == {"neighbours", "fluid_forces", "integration", "coupling", "output",
+                                            "other"}
+    assert abs(sum(summary["phase_shares"].values()) - 1.0) < 1e-9
+    assert summary["phase_shares"]["fluid_forces"] > 0
     with open_run(tmp_path) as h5:
         assert h5.attrs["status"] == "completed"
         assert json.loads(h5.attrs["config"])["particle_spacing_m"] == config.particle_spacing_m
