@@ -1,0 +1,73 @@
+"""Where the method is known to fail (docs/stability.md): each failure is
+detected with its own message, and the cure stays stable within a measured
+bound. Coarse 2D dam breaks, a few seconds each."""
+import math
+
+import numpy as np
+import pytest
+
+from fsi.case import CaseBuilder
+from fsi.config import GuardLimits, RunControl, SPHParameters, dam_break_sound_speed
+from fsi.guards import SimulationBlowUp
+from fsi.system import Simulation
+
+COLUMN_M = 0.3
+
+
+def dam_break(layers=None, guards=None, **scheme):
+    p = SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=dam_break_sound_speed(COLUMN_M), **scheme)
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, COLUMN_M))
+    builder.add_tank((0, 0, 0), (0.8, 0, 0.6), layers=layers)
+    return Simulation(builder.build("dam_break"), guards=guards)
+
+
+def test_no_artificial_viscosity_in_a_dam_break_blows_up_and_alpha_cures_it():
+    """alpha = 0: nothing damps the particle disorder after the impact on the
+    far wall; particles collide and the density leaves the band (measured:
+    step 8453, t = 0.76 s, rho = 0.69 rho0, particles at 5.7 m/s). alpha =
+    0.1 runs past that time, its density within 2 % of rho0 and its fastest
+    particle, in the splash off the far wall, below 1.5 x the front speed
+    sqrt(2 g H) (measured 2.55 m/s at 0.8 s against 2.43)."""
+    summary = dam_break(artificial_viscosity_alpha=0.0).run(RunControl(end_time_s=0.8))
+    assert summary.status == "blow-up"
+    assert "density out of band" in summary.blow_up
+    cured = dam_break(artificial_viscosity_alpha=0.1)
+    assert cured.run(RunControl(end_time_s=0.8)).status == "completed"
+    speed = np.linalg.norm(cured.state.velocity[cured.state.fluid], axis=1)
+    assert speed.max() < 1.5 * math.sqrt(2 * 9.81 * COLUMN_M)
+    density = cured.state.density[cured.state.fluid] / 1000.0
+    assert np.all(np.abs(density - 1) < 0.02)
+
+
+def test_walls_thinner_than_the_kernel_support_leak_and_full_walls_do_not():
+    """One layer of wall particles where the support needs three: the
+    impact on the far wall pushes fluid into it (measured 3 particles by
+    0.5 s), counted as leaked; with the default ceil(2h / dp) layers, none."""
+    thin = dam_break(layers=1)
+    thin.run(RunControl(end_time_s=0.5))
+    assert thin.leaked_fluid > 0
+    full = dam_break()
+    assert full.parameters.wall_layers == 3
+    full.run(RunControl(end_time_s=0.5))
+    assert full.leaked_fluid == 0 and full.removed_fluid == 0
+
+
+def test_a_particle_squeezed_out_of_the_density_band_ends_the_run_or_is_excluded_and_counted():
+    """A violent impact can squeeze a particle out of the band (car_park's
+    wake). By default that ends the run naming the cause; a scene that allows
+    a small share (as DualSPHysics does) drops it and counts it."""
+    strict = dam_break()
+    strict.step()
+    victim = np.flatnonzero(strict.state.fluid)[0]
+    strict.state.density[victim] = strict.state.density_previous[victim] = 1400.0   # both Verlet levels
+    with pytest.raises(SimulationBlowUp, match="density out of band"):
+        strict.step()
+    tolerant = dam_break(guards=GuardLimits(excluded_fluid_fraction=0.05))
+    tolerant.step()
+    fluid = int(tolerant.state.fluid.sum())
+    victim = np.flatnonzero(tolerant.state.fluid)[0]
+    identity = tolerant.state.identity[victim]
+    tolerant.state.density[victim] = tolerant.state.density_previous[victim] = 1400.0
+    tolerant.step()
+    assert tolerant.excluded_fluid == 1 and int(tolerant.state.fluid.sum()) == fluid - 1
+    assert identity in tolerant.excluded_log[0]["identity"]
