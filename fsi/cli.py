@@ -99,8 +99,8 @@ def cmd_run(args) -> int:
     restart = _restart(args) if args.restart is not None else None
     if restart is not None and restart.run["kind"] == "scenario":
         entry = scenarios[args.name]
-        config = config_from_json(entry.config_type, restart.run["config"])
-        config = configure(entry, end_time_s=args.t_end, **{k: getattr(config, k) for k in config.__dataclass_fields__})
+        config = configure(entry, end_time_s=args.t_end,
+                           base=config_from_json(entry.config_type, restart.run["config"]))
         scene = entry.build(config)
         scene.output_interval_s = restart.run["output_interval_s"]
         print(f"{args.name}: continuing {args.restart} from t = {restart.time_s:.4g} s "

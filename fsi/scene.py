@@ -267,7 +267,9 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
     return result
 
 
-def print_summary(result: SceneResult, stream=sys.stdout) -> None:
+def print_summary(result: SceneResult, stream=None) -> None:
+    # sys.stdout looked up at the call, not bound at import (a replaced stdout would be closed)
+    stream = stream if stream is not None else sys.stdout
     print(f"{result.name}: {result.particles} particles, {result.steps} steps to t = {result.sim_time_s:.4g} s "
           f"in {result.wall_s:.1f} s; {result.status}; fluid particles left the domain: {result.removed_fluid}, "
           f"excluded for density: {result.excluded_fluid}, found inside a wall: {result.leaked_fluid}", file=stream)
@@ -307,11 +309,21 @@ def get_scenario(name: str) -> ScenarioEntry:
     return entries[name]
 
 
+def check_setting_names(scenario: str, config_type: type, names) -> None:
+    """A ConfigError naming any of `names` that the scenario's config lacks."""
+    settings = {f.name for f in dataclasses.fields(config_type)}
+    unknown = sorted(set(names) - settings)
+    if unknown:
+        raise ConfigError(f"scenario {scenario!r} has no setting {', '.join(unknown)}; "
+                          f"its settings: {', '.join(sorted(settings))}")
+
+
 def configure(entry: ScenarioEntry, dp: float | None = None, end_time_s: float | None = None,
-              dim: int | None = None, **changes):
-    """The scenario's default config with the command line's changes, each
-    checked: a positive dp and end time, a dimension the scenario offers."""
-    config = entry.config_type()
+              dim: int | None = None, base=None, **changes):
+    """The scenario's config (its default, or `base`) with the command
+    line's changes, each checked: a positive dp and end time, a dimension the
+    scenario offers, settings the config has."""
+    config = base if base is not None else entry.config_type()
     if dp is not None:
         if not dp > 0:
             raise ConfigError(f"--dp must be positive, got {dp}")
@@ -326,11 +338,7 @@ def configure(entry: ScenarioEntry, dp: float | None = None, end_time_s: float |
                               f"not {dim}D")
         if len(entry.dims) > 1:
             changes["dim"] = dim
-    names = {f.name for f in dataclasses.fields(config)}
-    unknown = sorted(set(changes) - names)
-    if unknown:
-        raise ConfigError(f"scenario {entry.name!r} has no setting {', '.join(unknown)}; "
-                          f"its settings: {', '.join(sorted(names))}")
+    check_setting_names(entry.name, entry.config_type, changes)
     return dataclasses.replace(config, **changes)
 
 

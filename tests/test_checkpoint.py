@@ -164,3 +164,26 @@ def test_sigkill_at_any_moment_keeps_every_finished_frame_and_restart_completes_
     summary = json.loads((run_dir / "summary.json").read_text())
     expected = json.loads((reference / "summary.json").read_text())["metrics"]
     assert json.dumps(summary["metrics"]) == json.dumps(expected)      # NaN where the case has no value
+
+
+def test_a_scenario_run_continues_from_its_checkpoint_and_extends_to_a_later_end(tmp_path):
+    """`fsi run harbour --restart DIR --t-end T` rebuilds the scene from the
+    checkpoint's config, changes only the end time, and lands where a run
+    straight to T lands: the same last frame, the same instrument rows."""
+    short, whole = tmp_path / "short", tmp_path / "whole"
+    common = ["--output-interval", "0.005", "--checkpoint-every-steps", "50"]
+    assert main(["run", "harbour", "--out", str(short), "--t-end", "0.01", *common]) == 0
+    assert main(["run", "harbour", "--restart", str(short), "--t-end", "0.02"]) == 0
+    assert main(["run", "harbour", "--out", str(whole), "--t-end", "0.02", *common]) == 0
+    with h5py.File(short / "harbour.h5") as f, h5py.File(whole / "harbour.h5") as g:
+        assert f.attrs["status"] == "completed"
+        assert check_whole_frames(short / "harbour.h5", 5) == check_whole_frames(whole / "harbour.h5", 5)
+        last = sorted(g["frames"])[-1]
+        continued, straight = f["frames"][last], g["frames"][last]
+        assert np.array_equal(continued["position"][...][np.argsort(continued["identity"][...])],
+                              straight["position"][...][np.argsort(straight["identity"][...])])
+        for name in g["series"]:
+            assert np.array_equal(f["series"][name]["time_s"][...], g["series"][name]["time_s"][...]), name
+    summary = json.loads((short / "summary.json").read_text())
+    assert summary["sim_time_s"] >= 0.02
+    assert summary["headline"] == json.loads((whole / "summary.json").read_text())["headline"]
