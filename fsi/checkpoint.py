@@ -3,7 +3,8 @@ killed at any moment continues from its last checkpoint.
 
 RUN_DIR/checkpoint.h5 (replaced atomically: written as checkpoint.h5.partial,
 synced, renamed; a kill mid-write leaves the previous checkpoint whole)
-  /                  attrs: format, run (JSON: what to rebuild, see `RunIdentity`),
+  /                  attrs: format, run (JSON: what to rebuild: kind, name, config or
+                     scheme and dp, adapter, output interval, starting particles),
                      simulation (JSON: time_s, step_count, counters, next frame
                      time, the integrator's step count)
   /particles/NAME    every ParticleState array, in the run's present row order
@@ -69,7 +70,6 @@ class Checkpointer:
         self.observers = list(observers)
         self._last_step = None
         self._last_wall = wallclock.monotonic()
-        self.written = 0
 
     def due(self, simulation) -> bool:
         if self._last_step is None:
@@ -87,7 +87,6 @@ class Checkpointer:
         save(self.path, simulation, self.run, [o.checkpoint_state() for o in self.observers])
         self._last_step = simulation.step_count
         self._last_wall = wallclock.monotonic()
-        self.written += 1
 
 
 def save(path: Path, simulation, run: dict, observer_states: list) -> None:

@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
+import numpy as np
+
 
 class KernelName(str, Enum):
     CUBIC_SPLINE = "cubic"
@@ -177,6 +179,10 @@ class DomainBounds:
             raise ConfigError("domain bounds have three components (x, y, z)")
         if any(lo > hi for lo, hi in zip(self.lower_m, self.upper_m)):
             raise ConfigError(f"domain lower bound {self.lower_m} exceeds upper bound {self.upper_m}")
+
+    def outside(self, position_m: np.ndarray) -> np.ndarray:
+        """Mask of the points (N, 3) outside the box."""
+        return np.any((position_m < np.asarray(self.lower_m)) | (position_m > np.asarray(self.upper_m)), axis=1)
 
 
 @dataclass(frozen=True)

@@ -96,12 +96,9 @@ def _coerce(scenario: str, name: str, value, kind: type):
 
 
 def _check_names(scenario: str, config_type, names) -> dict[str, type]:
-    types = _field_types(config_type)
-    unknown = sorted(set(names) - set(types))
-    if unknown:
-        raise ConfigError(f"scenario {scenario!r} has no setting {', '.join(unknown)}; "
-                          f"its settings: {', '.join(sorted(types))}")
-    return types
+    from .scene import check_setting_names
+    check_setting_names(scenario, config_type, names)
+    return _field_types(config_type)
 
 
 def grid(scenario: str, config_type, values: dict[str, list]) -> list[Member]:
@@ -351,10 +348,10 @@ def read_table(out_dir: str | Path) -> list[dict]:
 def plot_ensemble(out_dir: Path, table: list[dict], parameter_names: list[str]) -> list[Path]:
     """ensemble_NAME.png for every numeric headline number: a scatter against
     each numeric parameter and its exceedance curve P(X > x)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from .plots import pyplot, save_figure
+    plt = pyplot()
 
     fixed = {"member", "status", "error", "attempts", "particles", "steps", "wall_s", *parameter_names}
     numeric_parameters = [p for p in parameter_names
@@ -381,9 +378,5 @@ def plot_ensemble(out_dir: Path, table: list[dict], parameter_names: list[str]) 
         axes[0][-1].set_ylabel("exceedance probability")
         axes[0][-1].set_ylim(0, 1.05)
         figure.suptitle(f"{name}: {len(finite)} of {len(table)} members")
-        figure.tight_layout()
-        path = out_dir / f"ensemble_{name}.png"
-        figure.savefig(path, dpi=90)
-        plt.close(figure)
-        written.append(path)
+        written.append(save_figure(figure, out_dir / f"ensemble_{name}.png", dpi=90))
     return written

@@ -123,10 +123,7 @@ def remove_escaped_fluid(state: ParticleState, domain: DomainBounds | None) -> i
     """Drop fluid particles outside the domain box; returns how many."""
     if domain is None:
         return 0
-    lower = np.asarray(domain.lower_m)
-    upper = np.asarray(domain.upper_m)
-    outside = np.any((state.position < lower) | (state.position > upper), axis=1)
-    escaped = outside & (state.kind == ParticleKind.FLUID)
+    escaped = domain.outside(state.position) & (state.kind == ParticleKind.FLUID)
     count = int(escaped.sum())
     if count:
         state.keep(~escaped)

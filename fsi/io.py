@@ -129,7 +129,6 @@ class RunWriter:
         self.series = self.file.create_group("series")
         self.body_names = [spec.name for spec in case.bodies]
         self._frame_index = 0
-        self._frame_times: list[float] = []
         self._buffers: dict[str, dict[str, list]] = {}
         self.file.flush()
 
@@ -158,7 +157,6 @@ class RunWriter:
             raise ValueError(f"{writer.path}: frames are not numbered 0..{len(kept) - 1}; the file was not "
                              "written by fsi's RunWriter")
         writer._frame_index = len(kept)
-        writer._frame_times = [float(writer.frames[k].attrs["time_s"]) for k in kept]
         groups = [writer.series[name] for name in writer.series]
         if "bodies" in writer.file:
             groups.append(writer.file["bodies"])
@@ -192,7 +190,6 @@ class RunWriter:
         for name, _ in FRAME_FIELDS:
             group.create_dataset(name, data=data[name], **_COMPRESSION)
         self._frame_index += 1
-        self._frame_times.append(simulation.time_s)
         self.flush_series()
         self._write_xdmf()
 

@@ -18,11 +18,21 @@ from .io import open_run
 from .particles import ParticleKind
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend (runs have no display)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def save_figure(figure, path: Path, dpi: int = 110, tight: bool = True) -> Path:
+    """Lay out, write and close a figure; returns its path."""
+    if tight:
+        figure.tight_layout()
+    figure.savefig(path, dpi=dpi)
+    pyplot().close(figure)
+    return path
 
 
 def draw_frame(axis, frame, speed_limit: float | None = None):
@@ -58,7 +68,7 @@ def plot_frames(h5, path: Path, count: int = 4) -> Path | None:
         return None
     chosen = [keys[i] for i in sorted(set(np.linspace(0, len(keys) - 1, count).round().astype(int)))]
     speed_limit = max(float(np.linalg.norm(h5["frames"][k]["velocity"][...], axis=1).max(initial=0)) for k in chosen)
-    plt = _pyplot()
+    plt = pyplot()
     position = h5["frames"][chosen[0]]["position"][...]
     extent = np.ptp(position, axis=0)
     aspect = extent[2] / max(extent[0], 1e-9)
@@ -68,9 +78,7 @@ def plot_frames(h5, path: Path, count: int = 4) -> Path | None:
         scatter = draw_frame(axis, h5["frames"][key], speed_limit)
     figure.colorbar(scatter, ax=axes[:, 0].tolist(), label="fluid speed [m/s]", shrink=0.8)
     figure.suptitle(f"{h5.attrs['case']}")
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path, tight=False)      # the shared colour bar does not take tight_layout
 
 
 def plot_bodies(h5, path: Path) -> Path | None:
@@ -85,7 +93,7 @@ def plot_bodies(h5, path: Path) -> Path | None:
     angle = np.degrees(2 * np.arctan2(q[..., 2], q[..., 0]))      # rotation about y (2D runs)
     force = np.linalg.norm(bodies["fluid_force_n"][...], axis=2)
     contact = np.linalg.norm(bodies["contact_force_n"][...], axis=2)
-    plt = _pyplot()
+    plt = pyplot()
     figure, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
     for b, name in enumerate(names):
         colour = f"C{b % 10}"
@@ -103,17 +111,14 @@ def plot_bodies(h5, path: Path) -> Path | None:
     axes[0, 0].legend(fontsize=7)
     axes[1, 1].legend(fontsize=6, ncol=2)
     figure.suptitle(f"{h5.attrs['case']}: bodies")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path)
 
 
 def plot_series(h5, name: str, path: Path) -> Path:
     group = h5["series"][name]
     time = group["time_s"][...]
     quantities = [key for key in group if key != "time_s"]
-    plt = _pyplot()
+    plt = pyplot()
     figure, axes = plt.subplots(len(quantities), 1, figsize=(8, 2.4 * len(quantities)), sharex=True, squeeze=False)
     for axis, key in zip(axes[:, 0], quantities):
         values = group[key][...].reshape(len(time), -1)
@@ -123,10 +128,7 @@ def plot_series(h5, name: str, path: Path) -> Path:
         axis.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     figure.suptitle(f"{h5.attrs['case']}: {name}")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path)
 
 
 def plot_run(run_dir: Path) -> list[Path]:

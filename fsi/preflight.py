@@ -64,8 +64,7 @@ def check_plane(case) -> None:
 
 
 def check_inside_domain(case) -> None:
-    lower, upper = np.asarray(case.domain.lower_m), np.asarray(case.domain.upper_m)
-    outside = np.any((case.state.position < lower) | (case.state.position > upper), axis=1)
+    outside = case.domain.outside(case.state.position)
     if outside.any():
         first = case.state.position[outside][0]
         kinds = sorted({ParticleKind(k).name.lower() for k in case.state.kind[outside]})
@@ -74,7 +73,7 @@ def check_inside_domain(case) -> None:
                           f"{first.round(6).tolist()} m: enlarge the domain or move them in")
     for spec in case.bodies:
         centre = np.asarray(spec.initial_state.position_m)
-        if np.any(centre < lower) or np.any(centre > upper):
+        if case.domain.outside(centre[None])[0]:
             raise ConfigError(f"body {spec.name!r} starts outside the domain at {centre.tolist()} m")
 
 

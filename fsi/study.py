@@ -102,9 +102,8 @@ def pareto_front(points: list[tuple[float, float]]) -> list[int]:
 
 
 def plot_study(out_dir: Path, case_name: str, rows: list[dict]) -> list[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plots import pyplot, save_figure
+    plt = pyplot()
     metrics = []
     for row in rows:
         metrics.extend(k for k in row if k.endswith("_error") and k not in metrics)
@@ -131,9 +130,5 @@ def plot_study(out_dir: Path, case_name: str, rows: list[dict]) -> list[Path]:
         axis.set_ylabel(metric)
         axis.set_title(f"{case_name}: {metric} against cost")
         axis.legend(fontsize=8)
-        figure.tight_layout()
-        path = out_dir / f"study_{metric}.png"
-        figure.savefig(path, dpi=100)
-        plt.close(figure)
-        written.append(path)
+        written.append(save_figure(figure, out_dir / f"study_{metric}.png", dpi=100))
     return written

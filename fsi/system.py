@@ -156,10 +156,9 @@ class Simulation:
         return len(self.leaked_identities)
 
     def _guard(self) -> None:
-        if self.case.containers:
-            self.leaked_identities.update(fluid_inside_walls(self.state, self.case.containers,
-                                                             self.parameters.particle_spacing_m,
-                                                             self.parameters.dim).tolist())
+        self.leaked_identities.update(fluid_inside_walls(self.state, self.case.containers,
+                                                         self.parameters.particle_spacing_m,
+                                                         self.parameters.dim).tolist())
         removed = remove_escaped_fluid(self.state, self.case.domain)
         excluded = exclude_out_of_band_fluid(self.state, self.parameters.reference_density_kg_m3, self.guards,
                                              self.excluded_fluid, self.initial_fluid, self.step_count, self.time_s)

@@ -148,13 +148,14 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
                                 10 * dp, 0.0, 2 * h0)
 
     def summarise(record: RunRecord) -> dict:
-        return _car_table(record, config, gaps, flow.name)
+        return _car_table(record, config, gaps, flow.name, floor_length)
 
     return Scene("car_park", case, config, config.end_time_s, config.output_interval_s, config.sample_interval_s,
                  [gaps, flow, depth], summarise)
 
 
-def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_name: str) -> dict:
+def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_name: str,
+               floor_length_m: float) -> dict:
     """Per car: drift, maximum speed, start of motion, and the flow at that
     moment against Shand et al. (2011); stability.csv in the run directory."""
     bodies = record.bodies
@@ -205,7 +206,7 @@ def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_na
                      # the criteria judge a car in the flow; one pushed by another car has no verdict
                      "criterion_says_unstable": bool(unstable) if moved.size and depth > 0 else None,
                      "reached_back_wall": bool(position[:, car, 0].max() + front
-                                               >= whole_spacings(config.car_park_length_m, dp) - gaps.contact_gap_dp * dp)})
+                                               >= floor_length_m - gaps.contact_gap_dp * dp)})
     with open(record.run_dir / "stability.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..case import Case
+from ..checkpoint import Checkpointer, restore
 from ..config import RunControl
 from ..system import RunSummary, Simulation
 
@@ -116,7 +117,6 @@ class ValidationCase:
         names the rigid-body backend for cases with bodies (default builtin).
         checkpoints (a CheckpointPolicy), with run_dir and run_identity (what
         a restart rebuilds from), writes checkpoints; restart continues from one."""
-        from ..checkpoint import Checkpointer, restore
         if case is None:
             case = self.build(dp if dp is not None else self.default_dp())
         dp = case.parameters.particle_spacing_m
