@@ -174,14 +174,30 @@ def cmd_plot(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import print_table, run_benchmarks, summary
+    from .bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
     threads = tuple(int(t) for t in args.threads.split(","))
     cases = tuple(args.cases.split(","))
-    results = run_benchmarks(cases, threads)
+    sizes = (SUMMARY_SIZE,) if args.summary and args.sizes is None else tuple((args.sizes or "small,medium,large").split(","))
+    for name in cases:
+        if name not in BENCH_CASES:
+            raise ConfigError(f"unknown benchmark case {name!r}; choose from {', '.join(BENCH_CASES)}")
+        for size in sizes:
+            if size not in BENCH_CASES[name].spacing_m:
+                raise ConfigError(f"unknown size {size!r} for {name}; choose from {', '.join(BENCH_CASES[name].spacing_m)}")
+    if any(t < 1 for t in threads):
+        raise ConfigError("--threads takes positive thread counts")
+    progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
+                                                       file=sys.stderr, flush=True))
+    results = run_benchmarks(cases, sizes, threads, progress)
     if args.json:
         print(json.dumps(summary(results) if args.summary else results))
-    else:
-        print_table(results)
+        return 0
+    print_table(results)
+    for name in cases:
+        for count in threads:
+            spread = cost_flatness(results, name, count)
+            if spread is not None:
+                print(f"{name}, {count} thread(s): fastest / slowest particle-steps/s over the sizes = {spread:.2f}")
     return 0
 
 
@@ -282,6 +298,8 @@ def main(argv=None) -> int:
     bench.add_argument("--summary", action="store_true", help="with --json: one object of the 2-thread figures")
     bench.add_argument("--threads", default="1,2")
     bench.add_argument("--cases", default="dambreak2d,dambreak3d")
+    bench.add_argument("--sizes", default=None,
+                       help="comma list of small, medium, large (default all three; with --summary, medium)")
     bench.set_defaults(handler=cmd_bench)
 
     members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")

@@ -3,12 +3,17 @@ names the cause, the step and the simulated time; fluid that leaves the
 domain is removed and counted, never silently."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
 from .config import DomainBounds, GuardLimits
 from .particles import ParticleKind, ParticleState
+
+
+FLUID = int(ParticleKind.FLUID)
 
 
 class SimulationBlowUp(RuntimeError):
@@ -142,3 +147,65 @@ def check_bodies(names, states, domain: DomainBounds, step: int, time_s: float) 
             raise SimulationBlowUp(f"body {name!r} has a non-finite state", step, time_s)
         if np.any(state.position_m < lower) or np.any(state.position_m > upper):
             raise SimulationBlowUp(f"body {name!r} left the domain at {state.position_m.tolist()} m", step, time_s)
+
+
+def container_table(containers) -> np.ndarray:
+    """(C, 7) rows inner_lower (3), inner_upper (3), wall thickness [m] of the
+    containers, for `needs_attention`; the test itself is Container.inside_walls."""
+    rows = [np.concatenate([c.inner_lower_m, c.inner_upper_m, [c.wall_thickness_m]]) for c in containers]
+    return np.array(rows, dtype=np.float64).reshape(len(rows), 7)
+
+
+@njit(cache=True, parallel=True)
+def _scan(position, velocity, density, kind, domain_lower, domain_upper, check_domain, rho0, low, high,
+          containers, margin, dim):
+    """One pass over the particles: how many are non-finite, and how many
+    fluid particles are out of the domain, out of the density band, or
+    inside a container's walls (the mask of Container.inside_walls)."""
+    nonfinite = 0
+    escaped = 0
+    out_of_band = 0
+    leaking = 0
+    for i in prange(position.shape[0]):
+        finite = math.isfinite(density[i])
+        for d in range(3):
+            finite = finite and math.isfinite(position[i, d]) and math.isfinite(velocity[i, d])
+        if not finite:
+            nonfinite += 1
+            continue
+        if kind[i] != FLUID:
+            continue
+        ratio = density[i] / rho0
+        if ratio < low or ratio > high:
+            out_of_band += 1
+        if check_domain:
+            for d in range(3):
+                if position[i, d] < domain_lower[d] or position[i, d] > domain_upper[d]:
+                    escaped += 1
+                    break
+        for c in range(containers.shape[0]):
+            t = containers[c, 6]
+            if position[i, 2] > containers[c, 5] or position[i, 2] < containers[c, 2] - t:
+                continue
+            within = True
+            past = position[i, 2] < containers[c, 2] - margin
+            for d in range(0, 2 if dim == 3 else 1):
+                x = position[i, d]
+                within = within and containers[c, d] - t <= x <= containers[c, 3 + d] + t
+                past = past or x < containers[c, d] - margin or x > containers[c, 3 + d] + margin
+            if within and past:
+                leaking += 1
+                break
+    return nonfinite, escaped, out_of_band, leaking
+
+
+def needs_attention(state: ParticleState, rho0: float, limits: GuardLimits, domain: DomainBounds | None,
+                    containers: np.ndarray, dp: float, dim: int) -> bool:
+    """Whether any per-step check has something to report or remove; when
+    not (nearly every step), the detailed checks above can be skipped."""
+    low, high = limits.density_band
+    lower = np.asarray(domain.lower_m if domain is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+    upper = np.asarray(domain.upper_m if domain is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+    counts = _scan(state.position, state.velocity, state.density, state.kind, lower, upper, domain is not None,
+                   rho0, low, high, containers, 0.5 * dp, dim)
+    return any(counts)

@@ -42,14 +42,15 @@ class Integrator(Protocol):
 
 @njit(cache=True, parallel=True)
 def _verlet_update(kind, position, velocity, density, velocity_previous, density_previous,
-                   acceleration, density_rate, xsph, dt, euler):
+                   acceleration, density_rate, xsph, dt, euler, rho0):
     half_dt2 = 0.5 * dt * dt
     for i in prange(position.shape[0]):
         rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
         density_previous[i] = density[i]
-        density[i] = rho_new
         if kind[i] != FLUID:
+            density[i] = max(rho_new, rho0)          # fsi.terms.boundary: DBC walls never pull
             continue
+        density[i] = rho_new
         for d in range(3):
             v = velocity[i, d]
             v_new = v + dt * acceleration[i, d] if euler else velocity_previous[i, d] + 2.0 * dt * acceleration[i, d]
@@ -70,8 +71,8 @@ class VerletIntegrator:
     def advance(self, state, rates, time_s, dt, evaluate) -> None:
         _verlet_update(state.kind, state.position, state.velocity, state.density,
                        state.velocity_previous, state.density_previous,
-                       rates.acceleration, rates.density_rate, rates.xsph_velocity, dt, self.is_euler_step())
-        clamp_boundary_density(state, self.parameters.reference_density_kg_m3)
+                       rates.acceleration, rates.density_rate, rates.xsph_velocity, dt, self.is_euler_step(),
+                       self.parameters.reference_density_kg_m3)
         self.steps_taken += 1
 
 

@@ -65,6 +65,22 @@ def gradient_factor(r, h, alpha_d, kernel_id):
     return 0.0
 
 
+@njit(cache=True, inline="always")
+def kernel_and_gradient(r, inverse_h, alpha_d, kernel_id):
+    """(W, F) at distance r < 2h in one evaluation, F as in gradient_factor;
+    the pair loop needs both for the same pair and they share their powers."""
+    q = r * inverse_h
+    scale = alpha_d * inverse_h * inverse_h
+    if kernel_id == CUBIC_SPLINE:
+        if q < 1.0:
+            return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q), scale * (-3.0 + 2.25 * q)
+        t = 2.0 - q
+        return alpha_d * 0.25 * t * t * t, -0.75 * scale * t * t / q
+    t = 1.0 - 0.5 * q
+    t3 = t * t * t
+    return alpha_d * t3 * t * (2.0 * q + 1.0), -5.0 * scale * t3
+
+
 def kernel_values(r: np.ndarray, h: float, kernel: KernelName, dim: int) -> np.ndarray:
     """W for an array of distances (tests, plots, probes outside the step)."""
     alpha = normalisation(kernel, dim, h)

@@ -38,18 +38,30 @@ class CellList:
 
     @classmethod
     def build(cls, position: np.ndarray, cell_size: float, kind: np.ndarray | None = None) -> "CellList":
-        lower = position.min(axis=0) - 1e-6 * cell_size
-        upper = position.max(axis=0)
+        lower, upper = _bounds(position)
+        lower -= 1e-6 * cell_size
         shape = (np.floor((upper - lower) / cell_size).astype(np.int64) + 1)
         cell_of = np.empty(len(position), dtype=np.int64)
         _assign_cells(position, lower, cell_size, shape, cell_of)
         ncells = int(np.prod(shape))
-        cell_start, order = _counting_sort(cell_of, ncells)
-        if kind is None:
-            fluid_count = np.diff(cell_start)
-        else:
-            fluid_count = np.bincount(cell_of[kind == 0], minlength=ncells).astype(np.int64)
+        every_fluid = np.zeros(len(position), dtype=np.int8) if kind is None else kind
+        cell_start, order, fluid_count = _counting_sort(cell_of, ncells, every_fluid)
         return cls(lower, float(cell_size), shape, cell_start, order, cell_of, fluid_count)
+
+
+@njit(cache=True, parallel=True)
+def _bounds(position):
+    """Lower and upper corner (3,) of the particles' bounding box."""
+    x0 = y0 = z0 = np.inf
+    x1 = y1 = z1 = -np.inf
+    for i in prange(position.shape[0]):
+        x0 = min(x0, position[i, 0])
+        y0 = min(y0, position[i, 1])
+        z0 = min(z0, position[i, 2])
+        x1 = max(x1, position[i, 0])
+        y1 = max(y1, position[i, 1])
+        z1 = max(z1, position[i, 2])
+    return np.array([x0, y0, z0]), np.array([x1, y1, z1])
 
 
 @njit(cache=True, parallel=True)
@@ -63,10 +75,14 @@ def _assign_cells(position, origin, cell_size, shape, cell_of):
 
 
 @njit(cache=True)
-def _counting_sort(cell_of, ncells):
+def _counting_sort(cell_of, ncells, kind):
+    """cell_start, order, and the fluid (kind 0) particles per cell."""
     counts = np.zeros(ncells + 1, dtype=np.int64)
+    fluid_count = np.zeros(ncells, dtype=np.int64)
     for i in range(cell_of.shape[0]):
         counts[cell_of[i] + 1] += 1
+        if kind[i] == 0:
+            fluid_count[cell_of[i]] += 1
     for c in range(ncells):
         counts[c + 1] += counts[c]
     cell_start = counts.copy()
@@ -76,7 +92,7 @@ def _counting_sort(cell_of, ncells):
         c = cell_of[i]
         order[cursor[c]] = i
         cursor[c] += 1
-    return cell_start, order
+    return cell_start, order, fluid_count
 
 
 @njit(cache=True, inline="always")

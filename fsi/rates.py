@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from .config import DensityDiffusion, SPHParameters
-from .kernels import KERNEL_IDS, CUBIC_SPLINE, gradient_factor, kernel_value, normalisation
+from .kernels import KERNEL_IDS, CUBIC_SPLINE, kernel_and_gradient, kernel_value, normalisation
 from .neighbors import CellList, near_fluid, row_range
 from .particles import ParticleKind, ParticleState
 from .terms import diffusion
@@ -149,6 +149,7 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, gravity,
                acceleration, density_rate, xsph_velocity, viscous_mu_max, contact_acceleration):
     support2 = support * support
+    inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
     for a in prange(position.shape[0]):
         fluid_a = kind[a] == FLUID
@@ -172,6 +173,7 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
         rho_a = density[a]
         p_a = pressure[a]
         c_a = sound_speed[a]
+        group_a = group[a]
         tensile_a = artificial_pressure(p_a, rho_a) if tensile_on else 0.0
         ax = 0.0
         ay = 0.0
@@ -189,19 +191,22 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
                 start, end = row_range(cell_start, shape, cell_of[a], dy, dz)
                 for k in range(start, end):
                     b = order[k]
-                    fluid_b = kind[b] == FLUID
-                    # a body particle against a wall or another body: DBC contact
-                    contact = body_a and not fluid_b and not (kind[b] == BODY and group[b] == group[a])
-                    if b == a or not (fluid_a or fluid_b or contact):
-                        continue
+                    # the distance first: most candidates of the 3^dim cells are beyond the support
                     rx = xa - position[b, 0]
                     ry = ya - position[b, 1]
                     rz = za - position[b, 2]
                     r2 = rx * rx + ry * ry + rz * rz
-                    if r2 >= support2 or r2 < 1e-24:
+                    if r2 >= support2 or r2 < 1e-24:      # outside the support, or a itself
                         continue
+                    fluid_b = kind[b] == FLUID
+                    # a body particle against a wall or another body: DBC contact
+                    contact = False
+                    if not (fluid_a or fluid_b):
+                        if not body_a or (kind[b] == BODY and group[b] == group_a):
+                            continue
+                        contact = True
                     r = math.sqrt(r2)
-                    factor = gradient_factor(r, h, alpha_d, kernel_id)
+                    w_ab, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
                     gx = factor * rx
                     gy = factor * ry
                     gz = factor * rz
@@ -214,14 +219,11 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
                     drho += continuity_contribution(m_b, vx * gx + vy * gy + vz * gz)
                     # Eq. 6 (viscosity) and Eq. 5 (momentum)
                     mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
-                    if abs(mu_ab) > mu_max:
-                        mu_max = abs(mu_ab)
+                    mu_max = max(mu_max, abs(mu_ab))
                     coefficient = (pressure_coefficient(p_a, rho_a, pressure[b], rho_b)
                                    + monaghan_pi(mu_ab, c_a, sound_speed[b], rho_a, rho_b,
                                                  alpha_visc if fluid_a and fluid_b
                                                  else (alpha_visc_contact if contact else alpha_visc_wall)))
-                    need_w = tensile_on or (fluid_a and fluid_b and xsph_eps > 0.0)
-                    w_ab = kernel_value(r / h, alpha_d, kernel_id) if need_w else 0.0
                     if tensile_on:
                         coefficient += tensile_term(tensile_a, artificial_pressure(pressure[b], rho_b),
                                                     w_ab * tensile_inverse_w_dp)

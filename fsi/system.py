@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 from .case import Case
 from .config import GuardLimits, RunControl, WallTreatment
-from .guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, exclude_out_of_band_fluid,
-                     fluid_inside_walls, remove_escaped_fluid)
+from .guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, container_table,
+                     exclude_out_of_band_fluid, fluid_inside_walls, needs_attention, remove_escaped_fluid)
 from .integrators import make_integrator
 from .backends import DEFAULT_BACKEND, make_adapter
 from .bodies import RigidBodyAdapter
@@ -97,6 +97,7 @@ class Simulation:
             adapter = None           # nothing for a backend to move
         elif adapter is None or isinstance(adapter, str):
             adapter = make_adapter(adapter or DEFAULT_BACKEND, gravity_m_s2=self.parameters.gravity_m_s2)
+        self._containers = container_table(case.containers)
         self.coupling = BodyCoupling(case, adapter)
         self.coupling.place_boundaries(self.state, 0.0)
 
@@ -156,6 +157,18 @@ class Simulation:
         return len(self.leaked_identities)
 
     def _guard(self) -> None:
+        p = self.parameters
+        # one fused pass; the detailed checks run only where it found something
+        if needs_attention(self.state, p.reference_density_kg_m3, self.guards, self.case.domain,
+                           self._containers, p.particle_spacing_m, p.dim):
+            self._check_fluid()
+        if self.coupling.body_count:
+            check_bodies([s.name for s in self.coupling.specs], self.coupling.body_states(), self.case.domain,
+                         self.step_count, self.time_s)
+
+    def _check_fluid(self) -> None:
+        """Leaks recorded, escaped fluid removed, out-of-band fluid excluded,
+        then non-finite values or a density out of band stop the run."""
         self.leaked_identities.update(fluid_inside_walls(self.state, self.case.containers,
                                                          self.parameters.particle_spacing_m,
                                                          self.parameters.dim).tolist())
@@ -170,9 +183,6 @@ class Simulation:
             self.cells = self.rates = None     # indices have changed
         check_state(self.state, self.parameters.reference_density_kg_m3, self.guards,
                     self.step_count, self.time_s)
-        if self.coupling.body_count:
-            check_bodies([s.name for s in self.coupling.specs], self.coupling.body_states(), self.case.domain,
-                         self.step_count, self.time_s)
 
     def _timed(self, phase: str, function, *args):
         start = wallclock.perf_counter()

@@ -9,11 +9,32 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
+from numba import njit, prange
 
 from .config import SPHParameters
-from .particles import ParticleState
+from .particles import ParticleKind, ParticleState
 from .rates import Rates
+
+FLUID = int(ParticleKind.FLUID)
+
+
+@njit(cache=True, parallel=True)
+def _limits(kind, acceleration, sound_speed, viscous_mu_max):
+    """max |f_a|^2 over fluid particles, max (c_a + max_b |mu_ab|) over all."""
+    force2 = 0.0
+    signal = 0.0
+    nonfinite = 0
+    for i in prange(kind.shape[0]):
+        speed = sound_speed[i] + viscous_mu_max[i]
+        f2 = acceleration[i, 0] ** 2 + acceleration[i, 1] ** 2 + acceleration[i, 2] ** 2 if kind[i] == FLUID else 0.0
+        if not (math.isfinite(speed) and math.isfinite(f2)):
+            nonfinite += 1
+            continue
+        signal = max(signal, speed)
+        force2 = max(force2, f2)
+    if nonfinite:
+        return math.nan, math.nan       # the dt guard then names the blow-up
+    return force2, signal
 
 
 def stable_time_step(parameters: SPHParameters, state: ParticleState, rates: Rates) -> float:
@@ -21,10 +42,10 @@ def stable_time_step(parameters: SPHParameters, state: ParticleState, rates: Rat
     if parameters.fixed_time_step_s is not None:
         return parameters.fixed_time_step_s
     h = parameters.smoothing_length_m
-    fluid = state.fluid
-    force = rates.acceleration[fluid]
-    f_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", force, force)))) if len(force) else 0.0
+    force2, signal = _limits(state.kind, rates.acceleration, rates.sound_speed, rates.viscous_mu_max)
+    if not math.isfinite(signal):
+        return math.nan                 # a non-finite rate: the dt guard names the blow-up
+    f_max = math.sqrt(force2)
     dt_force = math.sqrt(h / f_max) if f_max > 0 else math.inf
-    signal = float(np.max(rates.sound_speed + rates.viscous_mu_max))
     dt_courant = h / signal
     return parameters.cfl_number * min(dt_force, dt_courant)

@@ -1,27 +1,76 @@
 """The benchmark measures the sizes and schemes the throughput figures quote
-(2D: about 2e4 particles, Wendland, h = 1.41 dp; 3D: about 1e5, cubic, h = 1.73 dp)."""
+(2D: about 2e4 particles, Wendland, h = 1.41 dp; 3D: about 1.7e5, cubic,
+h = 1.73 dp, and 1e4 and 1e6 around it), and its floor computes the same
+pressure and continuity terms as the solver."""
+import numpy as np
 import pytest
 
-from fsi.bench import BENCH_CASES, build_bench_case, summary
+from fsi.bench import BENCH_CASES, SUMMARY_SIZE, build_bench_case, cost_flatness, summary
+from fsi.bench.floor import floor_pass
 from fsi.config import KernelName
+from fsi.system import Simulation
 
 
 def test_bench_cases_have_the_quoted_sizes_and_schemes():
     two = build_bench_case(BENCH_CASES["dambreak2d"])
     three = build_bench_case(BENCH_CASES["dambreak3d"])
     assert 1.5e4 <= two.state.count <= 3e4
-    assert 0.8e5 <= three.state.count <= 1.5e5
+    assert 1.4e5 <= three.state.count <= 2.0e5
     assert two.parameters.kernel is KernelName.WENDLAND_C2
     assert two.parameters.smoothing_length_m == pytest.approx(1.41 * two.parameters.particle_spacing_m)
     assert three.parameters.kernel is KernelName.CUBIC_SPLINE
     assert three.parameters.smoothing_length_m == pytest.approx(1.73 * three.parameters.particle_spacing_m)
 
 
-def test_summary_takes_the_two_thread_runs():
-    rows = [{"case": c, "threads": t, "particles": 10, "particle_steps_per_s": float(t), "bytes_per_particle": 1.0}
-            for c in ("dambreak2d", "dambreak3d") for t in (1, 2)]
+def test_the_3d_sizes_span_1e4_to_1e6_particles():
+    small = build_bench_case(BENCH_CASES["dambreak3d"], "small").state.count
+    large = build_bench_case(BENCH_CASES["dambreak3d"], "large").state.count
+    assert 0.5e4 <= small <= 2e4
+    assert 0.8e6 <= large <= 1.3e6
+
+
+def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
+    """At rest (no viscosity, no XSPH) and without the tensile correction the
+    solver's fluid acceleration is the floor's plus gravity, and its density
+    rate the floor's."""
+    case = build_bench_case(BENCH_CASES["dambreak2d"], "small")
+    case.parameters = case.parameters.with_changes(tensile_correction=False)
+    simulation = Simulation(case)
+    state = simulation.state
+    state.velocity[:] = np.random.default_rng(0).normal(0.0, 0.01, state.velocity.shape) * state.fluid[:, None]
+    rates = simulation.evaluate(state, 0.0)
+    cells, c = simulation.cells, simulation.fluid_rates.constants
+    acceleration = np.zeros((state.count, 3))
+    density_rate = np.zeros(state.count)
+    floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
+               cells.order, cells.cell_of, cells.shape, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
+    fluid = state.fluid
+    np.testing.assert_allclose(density_rate[fluid], rates.density_rate[fluid], rtol=1e-9, atol=1e-9)
+    # the solver adds viscosity for approaching pairs; compare where it cannot act: the pressure part alone
+    state.velocity[:] = 0.0
+    rates = simulation.evaluate(state, 0.0)
+    floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
+               cells.order, cells.cell_of, cells.shape, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
+    np.testing.assert_allclose(acceleration[fluid] + case.parameters.gravity_m_s2, rates.acceleration[fluid],
+                               rtol=1e-9, atol=1e-9)
+
+
+def _row(case, size, threads, rate):
+    return {"case": case, "size": size, "threads": threads, "particles": 10, "particle_steps_per_s": rate,
+            "bytes_per_particle": 1.0, "fraction_of_floor": 0.5}
+
+
+def test_summary_takes_the_two_thread_runs_at_the_summary_size():
+    rows = [_row(c, s, t, float(t) + (10.0 if s == SUMMARY_SIZE else 0.0))
+            for c in ("dambreak2d", "dambreak3d") for s in ("small", SUMMARY_SIZE) for t in (1, 2)]
     chosen = summary(rows)
     assert set(chosen) == {"dambreak2d", "dambreak3d"}
-    assert all(entry["particle_steps_per_s"] == 2.0 and entry["threads"] == 2 for entry in chosen.values())
+    assert all(entry["particle_steps_per_s"] == 12.0 and entry["threads"] == 2 for entry in chosen.values())
     for entry in chosen.values():
         assert {"particles", "particle_steps_per_s", "bytes_per_particle"} <= set(entry)
+
+
+def test_cost_flatness_is_the_spread_of_throughput_over_sizes():
+    rows = [_row("dambreak3d", s, 2, rate) for s, rate in (("small", 4.0), ("medium", 5.0), ("large", 3.2))]
+    assert cost_flatness(rows, "dambreak3d", 2) == pytest.approx(5.0 / 3.2)
+    assert cost_flatness(rows, "dambreak3d", 1) is None

@@ -10,10 +10,17 @@ from numba import njit, prange
 def pressure_and_sound_speed(density, rho0, b, gamma, c0, pressure, sound_speed):
     """Fill pressure [Pa] and sound_speed [m/s] from density [kg/m^3]."""
     half_gamma_minus_one = 0.5 * (gamma - 1.0)
+    seven = gamma == 7.0
     for i in prange(density.shape[0]):
         ratio = density[i] / rho0
-        pressure[i] = b * (ratio ** gamma - 1.0)
-        sound_speed[i] = c0 * ratio ** half_gamma_minus_one
+        if seven:
+            # the usual gamma, by multiplication: a general power costs several times more
+            cube = ratio * ratio * ratio
+            pressure[i] = b * (cube * cube * ratio - 1.0)
+            sound_speed[i] = c0 * cube
+        else:
+            pressure[i] = b * (ratio ** gamma - 1.0)
+            sound_speed[i] = c0 * ratio ** half_gamma_minus_one
 
 
 def pressure(density, rho0: float, b: float, gamma: float):
