@@ -15,7 +15,7 @@ FLUID = int(ParticleKind.FLUID)
 
 @njit(cache=True, inline="always")
 def kernel_sums(x, y, z, cell, position, density, mass, kind, values, fluid_only,
-                cell_start, order, shape, h, alpha_d, kernel_id):
+                cell_start, order, shape, reach, h, alpha_d, kernel_id):
     """(sum_b m_b W, sum_b V_b W, sum_b values_b V_b W) over the particles b
     within 2h of (x, y, z) in `cell` and its neighbours, V_b = m_b / rho_b;
     over fluid particles only where fluid_only. A particle sitting on the
@@ -24,9 +24,9 @@ def kernel_sums(x, y, z, cell, position, density, mass, kind, values, fluid_only
     mass_sum = 0.0
     volume_sum = 0.0
     value_sum = 0.0
-    for dz in range(-1, 2):
-        for dy in range(-1, 2):
-            start, end = row_range(cell_start, shape, cell, dy, dz)
+    for dz in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            start, end = row_range(cell_start, shape, cell, dy, dz, reach)
             for k in range(start, end):
                 b = order[k]
                 if fluid_only and kind[b] != FLUID:

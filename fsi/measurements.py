@@ -40,7 +40,8 @@ class Measurement(Protocol):
 
 @njit(cache=True)
 def _surface_elevation(columns_xy, z_bottom, z_top, step, position, density, mass, kind,
-                       cell_start, order, origin, cell_size, shape, h, alpha_d, kernel_id, wet_fraction, result):
+                       cell_start, order, origin, cell_size, shape, reach, h, alpha_d, kernel_id, wet_fraction,
+                       result):
     """For each vertical line, the highest z in [z_bottom, z_top] whose fluid
     volume fraction sum_b V_b W reaches wet_fraction, linearly interpolated
     between samples `step` apart; NaN where the whole line is dry."""
@@ -53,7 +54,7 @@ def _surface_elevation(columns_xy, z_bottom, z_top, step, position, density, mas
         while z >= z_bottom[g] - 1e-12:
             cell = cell_containing(x, y, z, origin, cell_size, shape)
             _, fraction, _ = kernel_sums(x, y, z, cell, position, density, mass, kind, density, True,
-                                         cell_start, order, shape, h, alpha_d, kernel_id)
+                                         cell_start, order, shape, reach, h, alpha_d, kernel_id)
             if fraction >= wet_fraction:
                 if z < z_top[g]:
                     # between this wet sample and the dry one above it
@@ -107,7 +108,7 @@ class SurfaceGauges:
         elevation = np.empty(len(self.columns_xy))
         _surface_elevation(self.columns_xy, self.ground_z_m, np.full(len(self.columns_xy), self.top_z_m), step,
                            state.position, state.density, state.mass, state.kind,
-                           cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape,
+                           cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
                            c.h, c.alpha_d, c.kernel_id, WET_FRACTION, elevation)
         depth = np.where(np.isnan(elevation), 0.0, np.maximum(elevation - self.ground_z_m, 0.0))
         return {"elevation_m": elevation, "depth_m": depth}

@@ -1,8 +1,11 @@
 """Cell-linked list: particles binned into cubic cells of edge `cell_size`
-(the kernel support 2h), sorted by cell with x varying fastest, so that the
-three cells x-1, x, x+1 of any row are one contiguous run of `order`.
+= support / reach (reach 1: cells of 2h; reach 2: cells of h), sorted by cell
+with x varying fastest, so that the 2 reach + 1 cells x-reach .. x+reach of
+any row are one contiguous run of `order`.
 
-Building is O(N); the pair loops then visit 3 rows in 2D and 9 rows in 3D.
+Building is O(N); the pair loops then visit 2 reach + 1 rows in 2D and
+(2 reach + 1)^2 in 3D. Finer cells check fewer candidates beyond the support
+(3D: 125 h^3 instead of 216 h^3 around each particle) for more, shorter rows.
 A brute-force O(N^2) reference is kept for the tests.
 """
 from __future__ import annotations
@@ -20,6 +23,7 @@ class CellList:
 
     origin      (3,) m, lower corner of cell (0, 0, 0)
     cell_size   m
+    reach       cells searched on each side of a particle's own (cell_size x reach >= support)
     shape       (3,) int, cells per axis
     cell_start  (ncells + 1,) int64, particles of cell c are order[cell_start[c]:cell_start[c+1]]
     order       (N,) int64, particle indices sorted by cell
@@ -30,6 +34,7 @@ class CellList:
 
     origin: np.ndarray
     cell_size: float
+    reach: int
     shape: np.ndarray
     cell_start: np.ndarray
     order: np.ndarray
@@ -37,7 +42,10 @@ class CellList:
     fluid_count: np.ndarray
 
     @classmethod
-    def build(cls, position: np.ndarray, cell_size: float, kind: np.ndarray | None = None) -> "CellList":
+    def build(cls, position: np.ndarray, support: float, kind: np.ndarray | None = None,
+              reach: int = 1) -> "CellList":
+        """The grid for neighbours within `support` (m), with cells of support / reach."""
+        cell_size = support / reach
         lower, upper = _bounds(position)
         lower -= 1e-6 * cell_size
         shape = (np.floor((upper - lower) / cell_size).astype(np.int64) + 1)
@@ -46,7 +54,7 @@ class CellList:
         ncells = int(np.prod(shape))
         every_fluid = np.zeros(len(position), dtype=np.int8) if kind is None else kind
         cell_start, order, fluid_count = _counting_sort(cell_of, ncells, every_fluid)
-        return cls(lower, float(cell_size), shape, cell_start, order, cell_of, fluid_count)
+        return cls(lower, float(cell_size), int(reach), shape, cell_start, order, cell_of, fluid_count)
 
 
 @njit(cache=True, parallel=True)
@@ -96,9 +104,9 @@ def _counting_sort(cell_of, ncells, kind):
 
 
 @njit(cache=True, inline="always")
-def row_range(cell_start, shape, cell, dy, dz):
-    """Start and end in `order` of cells (x-1..x+1, y+dy, z+dz) around `cell`;
-    an empty range where the row falls outside the grid."""
+def row_range(cell_start, shape, cell, dy, dz, reach):
+    """Start and end in `order` of cells (x-reach..x+reach, y+dy, z+dz)
+    around `cell`; an empty range where the row falls outside the grid."""
     nx = shape[0]
     ny = shape[1]
     ix = cell % nx
@@ -109,23 +117,23 @@ def row_range(cell_start, shape, cell, dy, dz):
     if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2]:
         return 0, 0
     row = nx * (jy + ny * jz)
-    first = row + max(ix - 1, 0)
-    last = row + min(ix + 1, nx - 1)
+    first = row + max(ix - reach, 0)
+    last = row + min(ix + reach, nx - 1)
     return cell_start[first], cell_start[last + 1]
 
 
 @njit(cache=True, inline="always")
-def near_fluid(fluid_count, shape, cell):
-    """Whether any of the 3^3 cells around `cell` holds a fluid particle."""
+def near_fluid(fluid_count, shape, cell, reach):
+    """Whether any of the cells within `reach` of `cell` holds a fluid particle."""
     nx = shape[0]
     ny = shape[1]
     ix = cell % nx
     iy = (cell // nx) % ny
     iz = cell // (nx * ny)
-    for jz in range(max(iz - 1, 0), min(iz + 2, shape[2])):
-        for jy in range(max(iy - 1, 0), min(iy + 2, ny)):
+    for jz in range(max(iz - reach, 0), min(iz + reach + 1, shape[2])):
+        for jy in range(max(iy - reach, 0), min(iy + reach + 1, ny)):
             row = nx * (jy + ny * jz)
-            for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
+            for jx in range(max(ix - reach, 0), min(ix + reach + 1, nx)):
                 if fluid_count[row + jx] > 0:
                     return True
     return False
@@ -143,16 +151,16 @@ def cell_containing(x, y, z, origin, cell_size, shape):
 
 
 @njit(cache=True, parallel=True)
-def _neighbour_pass(position, cell_start, order, cell_of, shape, radius, offsets, neighbours, counts):
+def _neighbour_pass(position, cell_start, order, cell_of, shape, reach, radius, offsets, neighbours, counts):
     """Count the neighbours of each particle; where `neighbours` is not empty,
     also write them from offsets[a] on."""
     radius2 = radius * radius
     fill = neighbours.shape[0] > 0
     for a in prange(position.shape[0]):
         found = 0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz)
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                 for k in range(start, end):
                     b = order[k]
                     if b == a:
@@ -167,12 +175,12 @@ def _neighbour_pass(position, cell_start, order, cell_of, shape, radius, offsets
         counts[a] = found
 
 
-def neighbour_lists(position: np.ndarray, radius: float) -> list[np.ndarray]:
+def neighbour_lists(position: np.ndarray, radius: float, reach: int = 1) -> list[np.ndarray]:
     """Sorted neighbour indices (r < radius, self excluded) of every particle,
     found with the cell list. Used by tests, probes and diagnostics."""
-    cells = CellList.build(position, radius)
+    cells = CellList.build(position, radius, reach=reach)
     counts = np.zeros(len(position), dtype=np.int64)
-    arguments = (position, cells.cell_start, cells.order, cells.cell_of, cells.shape, radius)
+    arguments = (position, cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, radius)
     no_slots = np.empty(0, dtype=np.int64)
     _neighbour_pass(*arguments, no_slots, no_slots, counts)      # count only
     offsets = np.concatenate([[0], np.cumsum(counts)])

@@ -14,13 +14,13 @@ KERNEL_CORRECTION_LIMIT = 0.5
 
 @njit(cache=True)
 def _interpolate_pressure(points, position, density, mass, kind, pressure,
-                          cell_start, order, origin, cell_size, shape, h, alpha_d, kernel_id,
+                          cell_start, order, origin, cell_size, shape, reach, h, alpha_d, kernel_id,
                           kernel_correction_limit, result):
     for p in range(points.shape[0]):
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
         cell = cell_containing(x, y, z, origin, cell_size, shape)
         _, weights, weighted = kernel_sums(x, y, z, cell, position, density, mass, kind, pressure, True,
-                                           cell_start, order, shape, h, alpha_d, kernel_id)
+                                           cell_start, order, shape, reach, h, alpha_d, kernel_id)
         # Shepard-correct only a well-filled support, else the plain sum
         result[p] = weighted / weights if weights >= kernel_correction_limit else weighted
 
@@ -44,6 +44,6 @@ def pressure_at(points: np.ndarray, simulation, cells: CellList | None = None) -
     pressure = eos_pressure(state.density, p.reference_density_kg_m3, p.tait_b_pa, p.eos_gamma)
     result = np.zeros(len(points))
     _interpolate_pressure(points, state.position, state.density, state.mass, state.kind, pressure,
-                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape,
+                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
                           c.h, c.alpha_d, c.kernel_id, KERNEL_CORRECTION_LIMIT, result)
     return result

@@ -90,15 +90,22 @@ class PairConstants:
 class Rates:
     """Time derivatives at one instant, one row per particle.
 
-    acceleration        (N, 3) m/s^2; gravity included for fluid; for boundary
-                        particles the fluid force per unit mass on them (Eq. 12)
-    density_rate        (N,)   kg/m^3/s (continuity + diffusion)
-    xsph_velocity       (N, 3) m/s, the XSPH correction eps sum(...) of Eq. 9
-    pressure            (N,)   Pa
-    sound_speed         (N,)   m/s
-    viscous_mu_max      (N,)   m/s, max_b |mu_ab| for the viscous time-step limit
-    contact_acceleration (N, 3) m/s^2, body particles: the force per unit mass
+    acceleration        (N, 3) float64 m/s^2; gravity included for fluid; for
+                        boundary particles the fluid force per unit mass on
+                        them (Eq. 12). Double, so that the pair forces cancel
+                        to round-off and body wrenches sum exactly
+    density_rate        (N,)   float32 kg/m^3/s (continuity + diffusion)
+    xsph_velocity       (N, 3) float32 m/s, the XSPH correction eps sum(...) of Eq. 9
+    pressure            (N,)   float32 Pa
+    sound_speed         (N,)   float32 m/s
+    viscous_mu_max      (N,)   float32 m/s, max_b |mu_ab| for the viscous time-step limit
+    contact_acceleration (N, 3) float32 m/s^2, body particles: the force per unit mass
                         from walls and other bodies (DBC contact); zero elsewhere
+
+    The pair loop sums in double and stores in single precision what only
+    scales a step's increment (as DualSPHysics keeps double positions and
+    single-precision rates): 40 bytes per particle less, with the
+    validation metrics unchanged (tests/test_physics_coarse.py).
     """
 
     acceleration: np.ndarray
@@ -111,8 +118,9 @@ class Rates:
 
     @classmethod
     def empty(cls, n: int) -> "Rates":
-        return cls(np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n),
-                   np.zeros((n, 3)))
+        single = np.float32
+        return cls(np.zeros((n, 3)), np.zeros(n, single), np.zeros((n, 3), single), np.zeros(n, single),
+                   np.zeros(n, single), np.zeros(n, single), np.zeros((n, 3), single))
 
 
 class FluidRates:
@@ -132,7 +140,7 @@ class FluidRates:
         pressure_and_sound_speed(state.density, c.rho0, c.tait_b, c.gamma, c.c0, r.pressure, r.sound_speed)
         pair_rates(state.position, state.velocity, state.density, state.mass, state.kind, state.group,
                    r.pressure, r.sound_speed,
-                   cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.fluid_count,
+                   cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count,
                    c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
                    c.alpha_visc_contact, c.laminar_nu, c.xsph_eps,
                    c.tensile_inverse_w_dp, c.diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
@@ -143,7 +151,7 @@ class FluidRates:
 
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_speed,
-               cell_start, order, cell_of, shape, fluid_count,
+               cell_start, order, cell_of, shape, reach, fluid_count,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, laminar_nu,
                xsph_eps,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, gravity,
@@ -156,7 +164,7 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
         body_a = kind[a] == BODY
         for d in range(3):
             contact_acceleration[a, d] = 0.0
-        if not fluid_a and not body_a and not near_fluid(fluid_count, shape, cell_of[a]):
+        if not fluid_a and not body_a and not near_fluid(fluid_count, shape, cell_of[a], reach):
             # a dry wall particle: nothing to sum (boundary pairs do not interact)
             for d in range(3):
                 acceleration[a, d] = 0.0
@@ -186,9 +194,9 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
         cy = 0.0
         cz = 0.0
         mu_max = 0.0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz)
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                 for k in range(start, end):
                     b = order[k]
                     # the distance first: most candidates of the 3^dim cells are beyond the support

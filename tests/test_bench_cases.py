@@ -43,16 +43,18 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
     floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
-               cells.order, cells.cell_of, cells.shape, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
+               cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     fluid = state.fluid
-    np.testing.assert_allclose(density_rate[fluid], rates.density_rate[fluid], rtol=1e-9, atol=1e-9)
+    # the solver stores density rates in single precision (fsi.rates.Rates)
+    scale = np.abs(density_rate[fluid]).max()
+    np.testing.assert_allclose(rates.density_rate[fluid], density_rate[fluid], rtol=1e-5, atol=1e-6 * scale)
     # the solver adds viscosity for approaching pairs; compare where it cannot act: the pressure part alone
     state.velocity[:] = 0.0
     rates = simulation.evaluate(state, 0.0)
     floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
-               cells.order, cells.cell_of, cells.shape, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
+               cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     np.testing.assert_allclose(acceleration[fluid] + case.parameters.gravity_m_s2, rates.acceleration[fluid],
-                               rtol=1e-9, atol=1e-9)
+                               rtol=1e-9, atol=1e-9 * np.abs(acceleration).max())
 
 
 def _row(case, size, threads, rate):

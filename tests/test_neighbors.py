@@ -5,15 +5,16 @@ import pytest
 from fsi.neighbors import CellList, brute_force_neighbour_lists, neighbour_lists
 
 
+@pytest.mark.parametrize("reach", [1, 2, 3])
 @pytest.mark.parametrize("dim", [2, 3])
-def test_cell_list_equals_brute_force(dim):
+def test_cell_list_equals_brute_force(dim, reach):
     rng = np.random.default_rng(3)
     n = 800 if dim == 2 else 1500
     position = rng.uniform(0, 1, size=(n, 3)) * np.array([1.0, 0.7, 0.4])
     if dim == 2:
         position[:, 1] = 0
     radius = 0.09
-    found = neighbour_lists(position, radius)
+    found = neighbour_lists(position, radius, reach)
     expected = brute_force_neighbour_lists(position, radius)
     assert sum(len(x) for x in expected) > 10 * n      # a real test: many pairs
     for a in range(n):
@@ -27,3 +28,22 @@ def test_cell_list_is_a_permutation_grouped_by_cell():
     assert sorted(cells.order.tolist()) == list(range(500))
     assert np.all(np.diff(cells.cell_of[cells.order]) >= 0)
     assert cells.cell_start[-1] == 500
+
+
+def test_the_step_grid_of_either_cell_size_gives_the_same_rates():
+    """Cells of 2h or of h (Simulation.cell_reach) change which candidates are
+    checked, not the sums."""
+    from fsi.case import CaseBuilder
+    from fsi.config import SPHParameters
+    from fsi.rates import FluidRates
+
+    p = SPHParameters(dim=3, particle_spacing_m=0.02, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.2, 0.1, 0.2)).add_tank((0, 0, 0), (0.3, 0.1, 0.24)).build("box")
+    state = case.state
+    state.velocity[:] = np.random.default_rng(5).normal(0.0, 0.05, state.velocity.shape) * state.fluid[:, None]
+    results = []
+    for reach in (1, 2):
+        rates = FluidRates(p)(state, CellList.build(state.position, p.support_radius_m, state.kind, reach))
+        results.append((rates.acceleration.copy(), rates.density_rate.copy(), rates.xsph_velocity.copy()))
+    for coarse, fine in zip(*results):
+        np.testing.assert_allclose(fine, coarse, rtol=1e-6, atol=1e-6 * np.abs(coarse).max())

@@ -24,19 +24,22 @@ def dam_break(layers=None, guards=None, **scheme):
 def test_no_artificial_viscosity_in_a_dam_break_blows_up_and_alpha_cures_it():
     """alpha = 0: nothing damps the particle disorder after the impact on the
     far wall; particles collide and the density leaves the band (measured:
-    step 8453, t = 0.76 s, rho = 0.69 rho0, particles at 5.7 m/s). alpha =
-    0.1 runs past that time, its density within 2 % of rho0 and its fastest
-    particle, in the splash off the far wall, below 1.5 x the front speed
-    sqrt(2 g H) (measured 2.55 m/s at 0.8 s against 2.43)."""
-    summary = dam_break(artificial_viscosity_alpha=0.0).run(RunControl(end_time_s=0.8))
+    step 14000, t = 1.18 s, rho = 0.69 rho0). When it happens is chaotic: the
+    same run stopped at 0.76 s before the rates were stored in single
+    precision, so the run is given 2 s. alpha = 0.1 runs the 2 s, its density
+    within 2 % of rho0 and its fastest particle, in the splash off the far
+    wall, below 1.5 x the front speed sqrt(2 g H) (measured 2.55 m/s at 0.8 s
+    against 2.43, 0.57 m/s at 2 s)."""
+    summary = dam_break(artificial_viscosity_alpha=0.0).run(RunControl(end_time_s=2.0))
     assert summary.status == "blow-up"
     assert "density out of band" in summary.blow_up
     cured = dam_break(artificial_viscosity_alpha=0.1)
-    assert cured.run(RunControl(end_time_s=0.8)).status == "completed"
-    speed = np.linalg.norm(cured.state.velocity[cured.state.fluid], axis=1)
-    assert speed.max() < 1.5 * math.sqrt(2 * 9.81 * COLUMN_M)
-    density = cured.state.density[cured.state.fluid] / 1000.0
-    assert np.all(np.abs(density - 1) < 0.02)
+    for end in (0.8, 2.0):
+        assert cured.run(RunControl(end_time_s=end)).status == "completed"
+        speed = np.linalg.norm(cured.state.velocity[cured.state.fluid], axis=1)
+        assert speed.max() < 1.5 * math.sqrt(2 * 9.81 * COLUMN_M)
+        density = cured.state.density[cured.state.fluid] / 1000.0
+        assert np.all(np.abs(density - 1) < 0.02)
 
 
 def test_walls_thinner_than_the_kernel_support_leak_and_full_walls_do_not():

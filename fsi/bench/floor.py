@@ -18,7 +18,7 @@ from ..neighbors import row_range
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def floor_pass(position, velocity, density, pressure, mass, cell_start, order, cell_of, shape,
+def floor_pass(position, velocity, density, pressure, mass, cell_start, order, cell_of, shape, reach,
                h, alpha_d, kernel_id, acceleration, density_rate):
     support2 = 4.0 * h * h
     for a in prange(position.shape[0]):
@@ -27,9 +27,9 @@ def floor_pass(position, velocity, density, pressure, mass, cell_start, order, c
         az = 0.0
         drho = 0.0
         pa = pressure[a] / (density[a] * density[a])
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz)
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                 for k in range(start, end):
                     b = order[k]
                     rx = position[a, 0] - position[b, 0]
@@ -63,7 +63,7 @@ def time_floor(simulation, passes: int) -> float:
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
     arguments = (state.position, state.velocity, state.density, pressure, state.mass, cells.cell_start,
-                 cells.order, cells.cell_of, cells.shape, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
+                 cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     floor_pass(*arguments)
     start = time.perf_counter()
     for _ in range(passes):

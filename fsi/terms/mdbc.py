@@ -65,7 +65,7 @@ def _solve4(matrix, rhs):
 
 @njit(cache=True, parallel=True, fastmath=True)
 def mdbc_boundary_density(position, density, mass, kind, ghost_offset,
-                          cell_start, order, origin, cell_size, shape,
+                          cell_start, order, origin, cell_size, shape, reach,
                           h, alpha_d, kernel_id, rho0, dim):
     """Overwrite the density of every boundary particle that has a ghost node."""
     support2 = 4.0 * h * h
@@ -85,9 +85,9 @@ def mdbc_boundary_density(position, density, mass, kind, ghost_offset,
         cell = cell_containing(ghost[0], ghost[1], ghost[2], origin, cell_size, shape)
         matrix = np.zeros((4, 4))
         rhs = np.zeros(4)
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                start, end = row_range(cell_start, shape, cell, dy, dz)
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                start, end = row_range(cell_start, shape, cell, dy, dz, reach)
                 for n in range(start, end):
                     a = order[n]
                     if kind[a] != FLUID:
@@ -139,5 +139,5 @@ def mdbc_boundary_density(position, density, mass, kind, ghost_offset,
 
 def apply_mdbc(state, cells, constants, dim: int) -> None:
     mdbc_boundary_density(state.position, state.density, state.mass, state.kind, state.ghost_offset,
-                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape,
+                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
                           constants.h, constants.alpha_d, constants.kernel_id, constants.rho0, dim)

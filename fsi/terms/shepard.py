@@ -17,7 +17,7 @@ FLUID = int(ParticleKind.FLUID)
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def shepard_filter(position, density, mass, kind, cell_start, order, cell_of, shape,
+def shepard_filter(position, density, mass, kind, cell_start, order, cell_of, shape, reach,
                    h, alpha_d, kernel_id, filtered):
     """Write the filtered density of fluid particles (others copied) to `filtered`."""
     for a in prange(position.shape[0]):
@@ -27,13 +27,13 @@ def shepard_filter(position, density, mass, kind, cell_start, order, cell_of, sh
         # the particle itself is in the sums, with W(0)
         mass_sum, volume_sum, _ = kernel_sums(position[a, 0], position[a, 1], position[a, 2], cell_of[a],
                                               position, density, mass, kind, density, False,
-                                              cell_start, order, shape, h, alpha_d, kernel_id)
+                                              cell_start, order, shape, reach, h, alpha_d, kernel_id)
         filtered[a] = mass_sum / volume_sum
 
 
 def apply_shepard(state, cells, constants) -> None:
     filtered = np.empty_like(state.density)
     shepard_filter(state.position, state.density, state.mass, state.kind,
-                   cells.cell_start, cells.order, cells.cell_of, cells.shape,
+                   cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach,
                    constants.h, constants.alpha_d, constants.kernel_id, filtered)
     state.density[:] = filtered
