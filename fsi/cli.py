@@ -1,4 +1,4 @@
-"""Command line: fsi list | run | plot | validate | bench | ensemble | study."""
+"""Command line: fsi list | run | plot | validate | bench | ensemble | study | advise."""
 from __future__ import annotations
 
 import argparse
@@ -240,14 +240,34 @@ def cmd_ensemble(args) -> int:
     return 0 if not failed else 3
 
 
+def _spacings(text):
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--dp takes numbers separated by commas, got {text!r}") from None
+
+
+def cmd_advise(args) -> int:
+    from .advise import advise, describe, parse_target
+    from .validation import CASES
+    if args.case not in CASES:
+        raise ConfigError(f"unknown validation case {args.case!r}; known: {', '.join(sorted(CASES))}")
+    metric, target = parse_target(args.target)
+
+    def show(run):
+        print(f"  ran dp = {run.dp:.4g} m: {metric} = {run.error:.4g} in {run.wall_s:.1f} s", file=sys.stderr,
+              flush=True)
+    advice = advise(args.case, metric, target, variant=args.variant, study_csv=args.study,
+                    dps=_spacings(args.dp) if args.dp else None, verify=args.verify,
+                    progress=None if args.json else show)
+    print(json.dumps(advice.as_dict()) if args.json else describe(advice))
+    return 0
+
+
 def cmd_study(args) -> int:
     from .study import plan, run_study
 
-    def floats(text):
-        try:
-            return [float(v) for v in text.split(",") if v.strip()]
-        except ValueError:
-            raise ConfigError(f"--dp takes numbers separated by commas, got {text!r}") from None
+    floats = _spacings
     points = plan(args.case, floats(args.dp) if args.dp else None,
                   [v.strip() for v in args.variants.split(",")] if args.variants else None)
     out = Path(args.out or Path("runs") / f"study_{args.case}")
@@ -325,6 +345,19 @@ def main(argv=None) -> int:
                        "diffusion, symplectic, mdbc (default: baseline at every dp, three more at the coarsest)")
     study.add_argument("--out", help="output directory (default runs/study_CASE)")
     study.set_defaults(handler=cmd_study)
+
+    advise = commands.add_parser("advise", help="the coarsest dp at which a validation case meets an error "
+                                 "target, and the expected wall time")
+    advise.add_argument("case")
+    advise.add_argument("--target", required=True, help="METRIC=VALUE, an error metric of the case, e.g. "
+                        "pressure_error=0.005")
+    advise.add_argument("--study", help="a study.csv from fsi study to take the runs from (default: run the "
+                        "case coarse to fine)")
+    advise.add_argument("--variant", default="baseline", help="the scheme variant (as fsi study names them)")
+    advise.add_argument("--dp", help="spacings to run, comma separated (default: the case's dp x 2, 1.5, 4/3, 1)")
+    advise.add_argument("--verify", action="store_true", help="run the case at an extrapolated dp and report it")
+    advise.add_argument("--json", action="store_true")
+    advise.set_defaults(handler=cmd_advise)
 
     args = parser.parse_args(argv)
     try:

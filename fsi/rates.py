@@ -194,8 +194,9 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
         cy = 0.0
         cz = 0.0
         mu_max = 0.0
+        reach_y = reach if shape[1] > 1 else 0       # a 2D grid is one cell deep in y
         for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
+            for dy in range(-reach_y, reach_y + 1):
                 start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                 for k in range(start, end):
                     b = order[k]

@@ -95,7 +95,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
     numba.set_num_threads(threads)
     bench = BENCH_CASES[name]
     warm_up = Simulation(build_bench_case(bench, "small"))      # first calls compile or load the cache
-    for _ in range(3):
+    for _ in range(warm_up.parameters.shepard_every_steps + 1):   # up to the first Shepard filter
         warm_up.step()
     time_floor(warm_up, 1)
     del warm_up
