@@ -74,3 +74,53 @@ def test_a_particle_squeezed_out_of_the_density_band_ends_the_run_or_is_excluded
     tolerant.step()
     assert tolerant.excluded_fluid == 1 and int(tolerant.state.fluid.sum()) == fluid - 1
     assert identity in tolerant.excluded_log[0]["identity"]
+
+
+def _nearest_neighbour_spacing(simulation):
+    """(min, median) over fluid particles of the distance to the nearest other particle, in dp."""
+    from scipy.spatial import cKDTree
+    points = simulation.state.position[simulation.state.fluid][:, [0, 2]]
+    distance, _ = cKDTree(points).query(points, k=2)
+    dp = simulation.parameters.particle_spacing_m
+    return distance[:, 1].min() / dp, float(np.median(distance[:, 1])) / dp
+
+
+def _block_under_tension(tensile_correction: bool, kernel: str = "cubic"):
+    """A free 2D block of water with no gravity, started at rho = 0.9 rho0
+    (P = -0.52 B, a uniform tension), its lattice jittered by 5 % of dp."""
+    p = SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=10.0, gravity_m_s2=(0.0, 0.0, 0.0),
+                      kernel=kernel, tensile_correction=tensile_correction, shepard_every_steps=0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, 0.3)).build("tension")
+    jitter = np.random.default_rng(1).uniform(-0.05, 0.05, (case.state.count, 2)) * p.particle_spacing_m
+    case.state.position[:, [0, 2]] += jitter
+    case.state.density[:] = case.state.density_previous[:] = 0.9 * p.reference_density_kg_m3
+    simulation = Simulation(case, guards=GuardLimits(density_band=(0.5, 1.5)))
+    assert simulation.run(RunControl(end_time_s=0.4)).status == "completed"
+    return simulation
+
+
+def test_tensile_instability_clumps_the_cubic_spline_and_the_correction_cures_it():
+    """Under tension the cubic spline's gradient pulls neighbours into pairs:
+    without Monaghan's correction the closest particles end 0.07 dp apart
+    (measured at 0.4 s; median nearest spacing 0.70 dp); with it, 0.70 dp
+    (median 0.89 dp), the lattice kept."""
+    clumped_min, clumped_median = _nearest_neighbour_spacing(_block_under_tension(False))
+    cured_min, cured_median = _nearest_neighbour_spacing(_block_under_tension(True))
+    assert clumped_min < 0.2 and clumped_median < 0.8
+    assert cured_min > 0.5 and cured_median > 0.85
+
+
+def test_pressure_noise_without_shepard_or_diffusion_is_the_largest():
+    """Still water, coarse (dp = 0.05 m, 2 s): the pressure error
+    RMS(p - rho0 g (H - z)) / (rho0 g H) is 0.0116 with neither Shepard nor
+    diffusion, 0.0098 with Shepard every 30 steps (the default), 0.0079 with
+    Fourtakas diffusion (measured)."""
+    from fsi.validation import get_case
+
+    def error(**scheme):
+        result = get_case("hydrostatic2d", **scheme).run(dp=0.05, end_time_s=2.0)
+        assert result.status == "completed"
+        return result.metrics["pressure_error"]
+    bare = error(shepard_every_steps=0)
+    assert error() < 0.95 * bare
+    assert error(density_diffusion="fourtakas") < 0.8 * bare
