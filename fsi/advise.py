@@ -16,7 +16,10 @@ target, since every finer one costs more. The answer is
   the target, rounded down to a spacing the case's geometry accepts, with
   the fitted wall time there. A fit whose error does not fall with dp
   (p <= 0) is refused: more particles would not help, another scheme might.
-  --verify runs the case at that dp and reports what it measured.
+  --verify runs the case at that dp; where it misses (convergence is rarely
+  a clean power law), the run joins the data, the laws are fitted again and
+  the next finer spacing is tried, up to MAX_REFINEMENTS times, so that the
+  advice ends on a run that meets the target or says that none did.
 """
 from __future__ import annotations
 
@@ -32,6 +35,8 @@ from .config import ConfigError
 #: the advisor's own runs without --dp: the case's default dp times these, coarse to fine
 COARSE_FACTORS = (2.0, 1.5, 4.0 / 3.0, 1.0)
 #: spacings tried when rounding an extrapolated dp down: default dp times these
+#: with --verify, extrapolate-and-run rounds at most
+MAX_REFINEMENTS = 3
 SNAP_FACTORS = (4.0, 3.0, 2.5, 2.0, 5.0 / 3.0, 1.5, 4.0 / 3.0, 1.25, 1.0, 0.8, 0.75, 2.0 / 3.0, 0.6, 0.5,
                 0.4, 1.0 / 3.0, 0.3, 0.25, 0.2)
 
@@ -162,9 +167,18 @@ def advise(case_name: str, metric: str, target: float, variant: str = "baseline"
         for dp in candidates:
             if not (math.isfinite(dp) and dp > 0):
                 raise ConfigError(f"--dp values must be positive, got {dp}")
-        case.run(dp=candidates[0], end_time_s=WARM_UP_STEPS_S)    # compile first, out of the timings
-        runs = []
+        accepted = []
         for dp in candidates:
+            try:
+                get_case(case_name, **scheme).build(dp)
+                accepted.append(dp)
+            except ConfigError as error:           # a spacing the case's geometry refuses
+                notes.append(f"dp = {dp:.4g} skipped: {error}")
+        if not accepted:
+            raise ConfigError(f"{case_name} builds at none of the spacings {', '.join(f'{d:.4g}' for d in candidates)}")
+        case.run(dp=accepted[0], end_time_s=WARM_UP_STEPS_S)    # compile first, out of the timings
+        runs = []
+        for dp in accepted:
             runs.append(run_at(dp))
             if runs[-1].status == "completed" and runs[-1].error <= target:
                 break
@@ -188,25 +202,51 @@ def advise(case_name: str, metric: str, target: float, variant: str = "baseline"
     if error_fit is None or cost_fit is None:
         raise ConfigError(f"no run meets {metric} <= {target} (best {min((r.error for r in completed), default=math.nan):.4g}) "
                           "and fewer than two resolutions completed to extrapolate from; give more --dp values")
+    advice = _extrapolate(case_name, scheme, variant, metric, target, runs, default_dp, notes, finer_than=math.inf)
+    if not verify:
+        return advice
+    for _ in range(MAX_REFINEMENTS):
+        check = run_at(advice.dp)
+        runs.append(check)
+        met = check.status == "completed" and check.error <= target
+        advice.verified = {"dp": advice.dp, metric: check.error, "wall_s": check.wall_s, "met": met,
+                           "status": check.status}
+        if met:
+            return advice
+        try:
+            refined = _extrapolate(case_name, scheme, variant, metric, target, runs, default_dp, notes,
+                                   finer_than=advice.dp)
+        except ConfigError as error:
+            notes.append(f"no further refinement: {error}")
+            return advice
+        refined.verified = advice.verified
+        advice = refined
+    notes.append(f"stopped after {MAX_REFINEMENTS} extrapolate-and-run rounds without meeting the target")
+    return advice
+
+
+def _extrapolate(case_name, scheme, variant, metric, target, runs, default_dp, notes, finer_than) -> Advice:
+    """The extrapolated advice from power laws fitted to the completed runs,
+    at an accepted spacing below both the fit's dp and `finer_than`."""
+    completed = [r for r in runs if r.status == "completed" and math.isfinite(r.error)]
+    dp = np.array([r.dp for r in completed])
+    error_fit = _power_fit(dp, np.array([r.error for r in completed]))
+    cost_fit = _power_fit(dp, np.array([r.wall_s for r in completed]))
+    order = error_fit[1]
     if order <= 0:
         raise ConfigError(f"no run meets {metric} <= {target}, and {metric} does not fall as dp shrinks "
                           f"(fitted order {order:.2f}): a finer resolution would not help; try another variant")
     fitted_dp = math.exp((math.log(target) - error_fit[0]) / order)
-    snapped = _accepted_spacing(case_name, scheme, fitted_dp, default_dp)
+    snapped = _accepted_spacing(case_name, scheme, min(fitted_dp, finer_than * (1 - 1e-6)), default_dp)
     if snapped is None:
-        raise ConfigError(f"the fit asks for dp <= {fitted_dp:.4g}, finer than any spacing "
+        raise ConfigError(f"the fit asks for dp <= {min(fitted_dp, finer_than):.4g}, finer than any spacing "
                           f"{case_name} is set up for (down to {default_dp * SNAP_FACTORS[-1]:.4g})")
     expected_wall = math.exp(cost_fit[0] + cost_fit[1] * math.log(snapped))
-    notes.append(f"fit: {metric} = {math.exp(error_fit[0]):.4g} dp^{order:.2f}, reaching {target} at "
-                 f"dp = {fitted_dp:.4g}, rounded down to {snapped:.4g}; wall = {math.exp(cost_fit[0]):.4g} "
-                 f"dp^{cost_fit[1]:.2f} s")
-    advice = Advice(case_name, variant, metric, target, snapped, "extrapolated", expected_wall, runs,
-                    order, cost_exponent, notes=notes)
-    if verify:
-        check = run_at(snapped)
-        advice.verified = {"dp": snapped, metric: check.error, "wall_s": check.wall_s,
-                           "met": check.status == "completed" and check.error <= target, "status": check.status}
-    return advice
+    notes.append(f"fit over {len(completed)} runs: {metric} = {math.exp(error_fit[0]):.4g} dp^{order:.2f}, "
+                 f"reaching {target} at dp = {fitted_dp:.4g}, rounded down to {snapped:.4g}; "
+                 f"wall = {math.exp(cost_fit[0]):.4g} dp^{cost_fit[1]:.2f} s")
+    return Advice(case_name, variant, metric, target, snapped, "extrapolated", expected_wall, runs,
+                  order, -cost_fit[1], notes=notes)
 
 
 def describe(advice: Advice) -> str:

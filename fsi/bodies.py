@@ -147,11 +147,18 @@ class RigidBodySpec:
     geometry: Any = None
     friction: float = 0.5
     restitution: float = 0.0
+    #: held at its initial pose, with no coupling, contact or backend work, until
+    #: fluid or an awake body comes within a kernel support of it (a parked car
+    #: before the flood); it must start at rest where it can stand
+    asleep_until_wet: bool = False
 
     def __post_init__(self):
         if not np.allclose(self.initial_state.position_m, self.mass.centre_of_mass_m):
             raise ConfigError(f"body {self.name!r}: the initial position must be the centre of mass "
                               f"{self.mass.centre_of_mass_m.tolist()}, got {self.initial_state.position_m.tolist()}")
+        if self.asleep_until_wet and (np.any(self.initial_state.linear_velocity_m_s != 0)
+                                      or np.any(self.initial_state.angular_velocity_rad_s != 0)):
+            raise ConfigError(f"body {self.name!r}: a body asleep until wet must start at rest")
         if self.friction < 0 or not (0 <= self.restitution <= 1):
             raise ConfigError(f"body {self.name!r}: friction must be >= 0 and restitution in [0, 1]")
 

@@ -209,12 +209,13 @@ class CaseBuilder:
     def add_body(self, name: str, mesh, density_kg_m3: float | None = None, mass_kg: float | None = None,
                  velocity_m_s=(0.0, 0.0, 0.0), angular_velocity_rad_s=(0.0, 0.0, 0.0),
                  dofs: DegreesOfFreedom | None = None, layers: int | None = None, filled: bool = False,
-                 friction: float = 0.5, restitution: float = 0.0) -> int:
+                 friction: float = 0.5, restitution: float = 0.0, asleep_until_wet: bool = False) -> int:
         """A free rigid body moved by the fluid, from a closed trimesh mesh where
         it stands at t = 0: mass properties from trimesh for the given density
         or mass (per metre of depth in 2D), boundary particles a kernel
         support deep (or `filled`). In 2D the body is kept in the x-z plane
-        whatever `dofs` says. Returns the body index."""
+        whatever `dofs` says. asleep_until_wet: see RigidBodySpec. Returns the
+        body index."""
         from .geometry import mass_properties, solid_particles
         dim = self.parameters.dim
         if any(spec.name == name for spec in self._bodies):
@@ -230,6 +231,7 @@ class CaseBuilder:
         index = len(self._bodies)
         self._bodies.append(RigidBodySpec(
             name=name, mass=mass, dofs=dofs, geometry=mesh, friction=friction, restitution=restitution,
+            asleep_until_wet=asleep_until_wet,
             initial_state=BodyState(mass.centre_of_mass_m, linear_velocity_m_s=velocity_m_s,
                                     angular_velocity_rad_s=angular_velocity_rad_s)))
         self._chunks.append((points, ParticleKind.BODY_BOUNDARY, index, ghost))

@@ -54,7 +54,7 @@ def _check_adapter(args) -> None:
 
 def cmd_validate(args) -> int:
     from .validation import get_case
-    case = get_case(args.name, **_scheme_options(args))
+    case = get_case(args.name, dim=args.dim, **_scheme_options(args))
     if args.dp is not None and args.dp <= 0:
         raise ConfigError(f"--dp must be positive, got {args.dp}")
     _check_adapter(args)
@@ -126,7 +126,8 @@ def cmd_run(args) -> int:
         print_summary(result)
         return 0 if result.status == "completed" else 2
     if args.dim is not None:
-        raise ConfigError("--dim applies to scenarios; a validation case has its own dimension")
+        raise ConfigError("--dim applies to scenarios; a validation case that offers 2D runs it with "
+                          "fsi validate CASE --dim 2")
     return _run_validation_case(args)
 
 
@@ -291,6 +292,8 @@ def main(argv=None) -> int:
     validate = commands.add_parser("validate", help="run a validation case and compare with experiment")
     validate.add_argument("name")
     _add_scheme_arguments(validate)
+    validate.add_argument("--dim", type=int, choices=[2, 3], help="run a 3D extrusion case (dambreak3d) as its "
+                          "2D section")
     validate.add_argument("--json", action="store_true", help="print one JSON object")
     validate.add_argument("--plot", type=Path, help="write a PNG of simulation against experiment")
     validate.add_argument("--strict", action="store_true", help="exit 1 when the case does not pass")

@@ -16,12 +16,23 @@ is put back on the body exactly,
     r_k = R0 + R(q) r_k^body,   u_k = V + Omega x (r_k - R0)     (Eq. 15)
 with r_k^body its offset from the centre of mass at t = 0, so positions never
 drift. Groups with a prescribed motion follow the same kinematics.
+
+A body asleep until wet (RigidBodySpec.asleep_until_wet) costs nothing while
+dry: the pair loop treats its particles as dry wall, it gets no wrench (only
+its weight's opposite, so that the backend holds it) and it is put back at
+its pose after each backend step. It wakes, for good, once a fluid particle
+is in a cell next to one of its particles or an awake body's particles come
+within a kernel support of its bounding box.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from .bodies import BodyState, RigidBodyAdapter, Wrench
+from .neighbors import near_fluid
 from .particles import ParticleKind, ParticleState
 from .rotation import to_matrix
 
@@ -59,6 +70,19 @@ def fluid_wrenches(state: ParticleState, acceleration: np.ndarray, centres_of_ma
     return forces, torques
 
 
+BODY = int(ParticleKind.BODY_BOUNDARY)
+
+
+@njit(cache=True)
+def _bodies_near_fluid(kind, group, cell_of, fluid_count, shape, reach, awake, near):
+    """near[g] = True for each asleep body g with a particle in a cell next to fluid."""
+    for a in range(kind.shape[0]):
+        if kind[a] != BODY or awake[group[a]] or near[group[a]]:
+            continue
+        if near_fluid(fluid_count, shape, cell_of[a], reach):
+            near[group[a]] = True
+
+
 class BodyCoupling:
     """Owns the link between the particles of a case and a rigid-body backend.
 
@@ -88,6 +112,11 @@ class BodyCoupling:
         self.last_contact_torques = np.zeros((len(self.specs), 3))
         self._indexed_group: np.ndarray | None = None    # the group array the index below was built from
         self._members: dict[tuple[int, int], np.ndarray] = {}
+        #: (B,) bool: whether each body takes part (False while asleep until wet)
+        self.awake = np.array([not s.asleep_until_wet for s in self.specs], dtype=bool)
+        #: (B,) s, simulated time each body woke (0 for bodies awake from the start, NaN while asleep)
+        self.woken_at_s = np.where(self.awake, 0.0, math.nan)
+        self._gravity = np.asarray(case.parameters.gravity_m_s2, dtype=float)
 
     def _group_members(self, state: ParticleState) -> dict[tuple[int, int], np.ndarray]:
         """(kind, group) -> particle indices; rebuilt only when the particles
@@ -115,12 +144,16 @@ class BodyCoupling:
         keys = sorted(self._orientation)
         return {"last_forces": self.last_forces, "last_torques": self.last_torques,
                 "last_contact_forces": self.last_contact_forces, "last_contact_torques": self.last_contact_torques,
+                "awake": self.awake, "woken_at_s": self.woken_at_s,
                 "placed_keys": np.array([f"{kind}:{index}" for kind, index in keys], dtype="S"),
                 "placed_orientation_wxyz": np.array([self._orientation[k] for k in keys]).reshape(-1, 4)}
 
     def load_state(self, arrays: dict[str, np.ndarray]) -> None:
         for name in ("last_forces", "last_torques", "last_contact_forces", "last_contact_torques"):
             setattr(self, name, np.array(arrays[name]))
+        if "awake" in arrays:
+            self.awake = np.array(arrays["awake"], dtype=bool)
+            self.woken_at_s = np.array(arrays["woken_at_s"], dtype=float)
         for key, orientation in zip(arrays["placed_keys"], arrays["placed_orientation_wxyz"]):
             kind, index = key.decode().split(":")
             self._orientation[(kind, int(index))] = np.array(orientation)
@@ -132,13 +165,45 @@ class BodyCoupling:
         backend, then the backend's step over dt."""
         if not self.body_count:
             return
-        centres = np.array([s.position_m for s in self.body_states()])
-        self.last_forces, self.last_torques = fluid_wrenches(state, rates.acceleration, centres)
-        self.last_contact_forces, self.last_contact_torques = fluid_wrenches(state, rates.contact_acceleration, centres)
-        for i in range(self.body_count):
-            self.adapter.apply_wrench(i, Wrench(self.last_forces[i] + self.last_contact_forces[i],
-                                                self.last_torques[i] + self.last_contact_torques[i]))
+        if self.awake.any():
+            centres = np.array([s.position_m for s in self.body_states()])
+            self.last_forces, self.last_torques = fluid_wrenches(state, rates.acceleration, centres)
+            self.last_contact_forces, self.last_contact_torques = fluid_wrenches(state, rates.contact_acceleration,
+                                                                                 centres)
+        for i, spec in enumerate(self.specs):
+            if self.awake[i]:
+                self.adapter.apply_wrench(i, Wrench(self.last_forces[i] + self.last_contact_forces[i],
+                                                    self.last_torques[i] + self.last_contact_torques[i]))
+            else:                # its weight balanced: the backend has nothing to move
+                self.adapter.apply_wrench(i, Wrench(-spec.mass.mass_kg * self._gravity, np.zeros(3)))
         self.adapter.step(dt)
+        for i in np.flatnonzero(~self.awake):
+            self.adapter.set_state(int(i), self.specs[i].initial_state)
+
+    def wake_bodies(self, state: ParticleState, cells, support_m: float, time_s: float) -> list[int]:
+        """Wake the asleep bodies that fluid or an awake body has reached; returns their indices."""
+        if self.awake.all():
+            return []
+        near = np.zeros(self.body_count, dtype=bool)
+        _bodies_near_fluid(state.kind, state.group, cells.cell_of, cells.fluid_count, cells.shape, cells.reach,
+                           self.awake, near)
+        members = self._group_members(state)
+        boxes = []
+        for i in range(self.body_count):
+            position = state.position[members.get((BODY, i), np.zeros(0, dtype=np.int64))]
+            boxes.append((position.min(axis=0), position.max(axis=0)) if len(position) else None)
+        for i in np.flatnonzero(~self.awake & ~near):
+            if boxes[i] is None:
+                continue
+            for j in np.flatnonzero(self.awake):
+                if boxes[j] is not None and np.all(boxes[j][0] <= boxes[i][1] + support_m) \
+                        and np.all(boxes[i][0] <= boxes[j][1] + support_m):
+                    near[i] = True
+                    break
+        woken = np.flatnonzero(near & ~self.awake)
+        self.awake[woken] = True
+        self.woken_at_s[woken] = time_s
+        return woken.tolist()
 
     # -- solid states to the fluid ---------------------------------------------
     def place_boundaries(self, state: ParticleState, time_s: float) -> None:
@@ -150,6 +215,8 @@ class BodyCoupling:
             self._place(state, members.get((int(ParticleKind.MOVING_BOUNDARY), group), none), ("motion", group),
                         np.asarray(motion.reference_point_m, dtype=float), motion.state(time_s))
         for i, body in enumerate(self.body_states()):
+            if not self.awake[i]:
+                continue         # held where it was placed
             self._place(state, members.get((int(ParticleKind.BODY_BOUNDARY), i), none), ("body", i),
                         self._centre_at_start[i], body)
 

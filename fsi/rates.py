@@ -130,15 +130,18 @@ class FluidRates:
         self.parameters = parameters
         self.constants = PairConstants.from_parameters(parameters)
         self._rates: Rates | None = None
+        self._all_awake = np.ones(1, dtype=np.bool_)
 
-    def __call__(self, state: ParticleState, cells: CellList) -> Rates:
+    def __call__(self, state: ParticleState, cells: CellList, body_awake: np.ndarray | None = None) -> Rates:
+        """body_awake: (B,) bool per free body; an asleep body's particles are summed as dry wall."""
         n = state.count
         if self._rates is None or len(self._rates.density_rate) != n:
             self._rates = Rates.empty(n)
         r = self._rates
         c = self.constants
         pressure_and_sound_speed(state.density, c.rho0, c.tait_b, c.gamma, c.c0, r.pressure, r.sound_speed)
-        pair_rates(state.position, state.velocity, state.density, state.mass, state.kind, state.group,
+        awake = self._all_awake if body_awake is None or len(body_awake) == 0 else body_awake
+        pair_rates(state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake,
                    r.pressure, r.sound_speed,
                    cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count,
                    c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
@@ -150,7 +153,7 @@ class FluidRates:
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_speed,
+def pair_rates(position, velocity, density, mass, kind, group, body_awake, pressure, sound_speed,
                cell_start, order, cell_of, shape, reach, fluid_count,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, laminar_nu,
                xsph_eps,
@@ -161,7 +164,7 @@ def pair_rates(position, velocity, density, mass, kind, group, pressure, sound_s
     tensile_on = tensile_inverse_w_dp > 0.0
     for a in prange(position.shape[0]):
         fluid_a = kind[a] == FLUID
-        body_a = kind[a] == BODY
+        body_a = kind[a] == BODY and (group[a] >= body_awake.shape[0] or body_awake[group[a]])
         for d in range(3):
             contact_acceleration[a, d] = 0.0
         if not fluid_a and not body_a and not near_fluid(fluid_count, shape, cell_of[a], reach):

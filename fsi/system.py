@@ -127,9 +127,11 @@ class Simulation:
         """Neighbour search and all pair terms for `state` at `time_s`."""
         self.coupling.place_boundaries(state, time_s)
         self._timed("neighbours", self._update_neighbours, state)
+        self._timed("coupling", self.coupling.wake_bodies, state, self.cells, self.parameters.support_radius_m,
+                    time_s)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
             self._timed("fluid_forces", apply_mdbc, state, self.cells, self.fluid_rates.constants, self.parameters.dim)
-        self.rates = self._timed("fluid_forces", self.fluid_rates, state, self.cells)
+        self.rates = self._timed("fluid_forces", self.fluid_rates, state, self.cells, self.coupling.awake)
         return self.rates
 
     # -- pieces of the pipeline ---------------------------------------------

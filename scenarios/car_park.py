@@ -63,6 +63,7 @@ class CarParkConfig:
     density_diffusion: str = "none"            # or "fourtakas", "molteni" (delta-SPH)
     filled_cars: bool = True                   # boundary particles through the whole car: no void for
                                                # fluid that a fast impact pushes through the DBC layers
+    parked_until_wet: bool = True              # cars cost nothing until the water reaches them (fsi.coupling)
 
 
 def car_mesh(config: CarParkConfig, rear_x_m: float, dp: float):
@@ -139,7 +140,7 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     mass = car_mass_per_metre(config, parameters.reference_density_kg_m3)
     for i, x in enumerate(config.car_front_positions_m):
         builder.add_body(f"car{i}", car_mesh(config, x, dp), mass_kg=mass, friction=config.friction,
-                         filled=config.filled_cars)
+                         filled=config.filled_cars, asleep_until_wet=config.parked_until_wet)
     case = builder.build("car_park")
     length = config.car_length_full_m / config.scale
     gaps = BodyGaps("gaps")

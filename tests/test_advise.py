@@ -69,3 +69,29 @@ def test_the_advisor_runs_the_case_coarse_to_fine_and_stops_at_the_first_that_me
     assert 0 < advice.runs[0].error <= 0.05
     assert math.isfinite(advice.expected_wall_s) and advice.expected_wall_s > 0
     assert isinstance(advice, Advice) and advice.as_dict()["metric"] == "pressure_error"
+
+
+class _SlowlyConvergingCase:
+    """error = 0.001 + 0.1 dp: a power law fits it only roughly, so a first
+    extrapolation falls short and the advisor must refine."""
+
+    def default_dp(self):
+        return 0.04
+
+    def build(self, dp):
+        return None
+
+    def run(self, dp, end_time_s=None):
+        from types import SimpleNamespace
+        return SimpleNamespace(metrics={"fake_error": 0.001 + 0.1 * dp}, particles=int(1 / dp ** 2), steps=100,
+                               wall_s=1e-4 * dp ** -3, status="completed")
+
+
+def test_verify_refines_until_a_run_meets_the_target(monkeypatch):
+    import fsi.validation
+    monkeypatch.setattr(fsi.validation, "get_case", lambda name, **scheme: _SlowlyConvergingCase())
+    advice = advise("fake", "fake_error", 0.0021, dps=[0.08, 0.06, 0.04], verify=True)
+    assert advice.verified["met"] is True
+    assert advice.verified["fake_error"] <= 0.0021
+    assert advice.dp == advice.verified["dp"] and advice.dp <= 0.011       # 0.001 + 0.1 dp <= 0.0021
+    assert len(advice.runs) > 4                  # the three given, and more than one verification

@@ -1,6 +1,7 @@
 """Validation cases, each comparing a run with experimental data."""
 from __future__ import annotations
 
+from ..config import ConfigError
 from .common import ValidationCase, ValidationResult
 from .adapter_swap import AdapterSwap
 from .cylinder_entry import CylinderEntry
@@ -28,9 +29,16 @@ CASES = {
 }
 
 
-def get_case(name: str, **scheme) -> ValidationCase:
+def get_case(name: str, dim: int | None = None, **scheme) -> ValidationCase:
+    """The case with the scheme options; dim: run a case that is a 3D
+    extrusion of a 2D section (ValidationCase.dims) as that section."""
     try:
         factory = CASES[name]
     except KeyError:
         raise KeyError(f"unknown validation case {name!r}; known: {', '.join(sorted(CASES))}") from None
-    return factory(**scheme)
+    case = factory(**scheme)
+    if dim is not None and dim != case.dim:
+        if dim not in case.dims:
+            raise ConfigError(f"validation case {name!r} runs in {case.dim}D only, not {dim}D")
+        case = case.in_dimension(dim)
+    return case

@@ -87,7 +87,13 @@ class ValidationCase:
 
     name = ""
     dim = 2
+    #: the dimensions it can run in: a 3D case that is an extrusion of a 2D
+    #: section lists 2 as well, and in_dimension(2) gives that section
+    dims: tuple[int, ...] = ()
     description = ""
+
+    def in_dimension(self, dim: int) -> "ValidationCase":
+        raise NotImplementedError
 
     def default_dp(self) -> float:
         raise NotImplementedError

@@ -5,7 +5,11 @@ Table 2. The front along the channel is compared with their surge front
 regression check of the 3D path as well as a throughput case.
 
 front_error as in dambreak2d: mean |Z_sim - Z_exp| / Z_exp, Z = x_front / a.
-Passed when front_error <= 0.15 (coarse 3D) and no fluid leaked."""
+Passed when front_error <= 0.15 (coarse 3D) and no fluid leaked.
+
+The scene is an extrusion across the channel, so it also runs as its 2D
+section when asked (`fsi validate dambreak3d --dim 2`): the same builder
+with dim = 2 keeps the x-z extents and drops the channel width."""
 from __future__ import annotations
 
 import math
@@ -30,10 +34,10 @@ class DamBreak3DConfig:
     front_time_scaled_end: float = 3.4   # T = t sqrt(2g/a)
 
 
-def dam_break_3d_case(config: DamBreak3DConfig, dp: float, **scheme) -> Case:
+def dam_break_3d_case(config: DamBreak3DConfig, dp: float, dim: int = 3, **scheme) -> Case:
     c = config
     a = c.column_width_m
-    parameters = SPHParameters(dim=3, particle_spacing_m=dp,
+    parameters = SPHParameters(dim=dim, particle_spacing_m=dp,
                                sound_speed_m_s=dam_break_sound_speed(2 * a, c.gravity_m_s2),
                                artificial_viscosity_alpha=c.viscosity_alpha,
                                gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2), **scheme)
@@ -46,6 +50,7 @@ def dam_break_3d_case(config: DamBreak3DConfig, dp: float, **scheme) -> Case:
 class DamBreak3D(ValidationCase):
     name = "dambreak3d"
     dim = 3
+    dims = (3, 2)
     description = "3D dam break (Martin & Moyce column across a channel): front and throughput"
 
     def __init__(self, config: DamBreak3DConfig = DamBreak3DConfig(), **scheme):
@@ -55,8 +60,13 @@ class DamBreak3D(ValidationCase):
     def default_dp(self) -> float:
         return self.config.column_width_m / 10
 
+    def in_dimension(self, dim: int) -> "DamBreak3D":
+        section = DamBreak3D(self.config, **self.scheme)
+        section.dim = dim
+        return section
+
     def build(self, dp: float) -> Case:
-        return dam_break_3d_case(self.config, dp, **self.scheme)
+        return dam_break_3d_case(self.config, dp, self.dim, **self.scheme)
 
     def end_time_s(self) -> float:
         c = self.config

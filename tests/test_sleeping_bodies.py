@@ -1,0 +1,81 @@
+"""A body asleep until wet costs nothing while dry (no pair sums on its
+particles, no wrench, the backend holds it), wakes when the water reaches it,
+and from then on runs exactly as a body that was never asleep."""
+import math
+
+import numpy as np
+import pytest
+
+from fsi.bodies import BodyState, MassProperties, RigidBodySpec
+from fsi.case import CaseBuilder
+from fsi.config import ConfigError, RunControl, SPHParameters, dam_break_sound_speed
+from fsi.geometry import box_prism
+from fsi.particles import ParticleKind
+from fsi.system import Simulation
+
+DP = 0.02
+
+
+def dam_break_towards_a_box(asleep: bool, box_x_m: float = 0.9, column_m=(0.3, 0.3)):
+    p = SPHParameters(dim=2, particle_spacing_m=DP, sound_speed_m_s=dam_break_sound_speed(column_m[1]))
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (column_m[0], 0, column_m[1]))
+    builder.add_tank((0, 0, 0), (1.2, 0, 0.5))
+    builder.add_body("box", box_prism(0.1, 0.1, (box_x_m, 0.0, 0.05 + 0.5 * DP)), density_kg_m3=800.0,
+                     asleep_until_wet=asleep)
+    return Simulation(builder.build("box in a dam break"))
+
+
+def test_a_dry_body_is_held_at_rest_and_costs_no_pair_or_coupling_work():
+    simulation = dam_break_towards_a_box(asleep=True)
+    start = simulation.coupling.specs[0].initial_state
+    on_box = simulation.state.kind == ParticleKind.BODY_BOUNDARY
+    reference = simulation.state.position[on_box].copy()
+    for _ in range(50):
+        simulation.step()
+    assert not simulation.coupling.awake[0] and math.isnan(simulation.coupling.woken_at_s[0])
+    state = simulation.coupling.body_states()[0]
+    np.testing.assert_array_equal(state.position_m, start.position_m)
+    np.testing.assert_array_equal(state.linear_velocity_m_s, 0.0)
+    on_box = simulation.state.kind == ParticleKind.BODY_BOUNDARY
+    order = np.argsort(simulation.state.identity[on_box])
+    np.testing.assert_array_equal(simulation.state.position[on_box][order], reference)
+    rates = simulation.rates
+    assert np.all(rates.acceleration[on_box] == 0) and np.all(rates.contact_acceleration[on_box] == 0)
+    assert np.all(simulation.coupling.last_forces == 0)
+
+
+def test_the_water_wakes_the_body_and_moves_it():
+    """The surge reaches the box at x = 0.9 m after about 0.35 s; it wakes then, not before, and is pushed."""
+    simulation = dam_break_towards_a_box(asleep=True)
+    simulation.run(RunControl(end_time_s=0.8))
+    woke = simulation.coupling.woken_at_s[0]
+    assert 0.2 < woke < 0.6
+    state = simulation.coupling.body_states()[0]
+    assert state.position_m[0] > simulation.coupling.specs[0].initial_state.position_m[0] + 0.5 * DP
+
+
+def test_a_body_wet_from_the_start_runs_as_if_it_had_never_slept():
+    """Placed in the water column, it wakes in the first evaluation, so the run is the same to the bit."""
+    runs = []
+    for asleep in (True, False):
+        simulation = dam_break_towards_a_box(asleep, box_x_m=0.15, column_m=(0.3, 0.3))
+        simulation.run(RunControl(end_time_s=0.05))
+        runs.append((simulation.coupling.body_states()[0], simulation.state.position.copy()))
+    assert runs[0][0].position_m.tolist() == runs[1][0].position_m.tolist()
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+def test_a_body_asleep_until_wet_must_start_at_rest():
+    mass = MassProperties(1.0, np.zeros(3), np.eye(3))
+    with pytest.raises(ConfigError, match="must start at rest"):
+        RigidBodySpec("moving", mass, BodyState(np.zeros(3), linear_velocity_m_s=(1.0, 0.0, 0.0)),
+                      asleep_until_wet=True)
+
+
+def test_the_wake_state_is_part_of_a_checkpoint():
+    simulation = dam_break_towards_a_box(asleep=True)
+    saved = simulation.coupling.save_state()
+    simulation.coupling.awake[:] = True
+    simulation.coupling.woken_at_s[:] = 0.3
+    simulation.coupling.load_state(saved | {"awake": np.array([False]), "woken_at_s": np.array([np.nan])})
+    assert not simulation.coupling.awake[0] and math.isnan(simulation.coupling.woken_at_s[0])
