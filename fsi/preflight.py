@@ -16,10 +16,10 @@ import numpy as np
 from .config import ConfigError
 from .particles import ParticleKind
 
-#: bytes of memory per particle a run needs at its peak: the state (about
-#: 160 B), the rates (about 100 B), the neighbour grid, the integrator's
-#: copies and the writer's buffers; measured peak RSS of `fsi bench` runs
-#: divided by their particles is below this
+#: bytes of memory per particle a run needs at its peak: the state (157 B),
+#: the rates (64 B), the neighbour grid (22 B), the integrator's copies and
+#: the writer's buffers; `fsi bench` measures 340 B per particle above the
+#: runtime at 1e6 particles (docs/performance.md)
 BYTES_PER_PARTICLE = 1000
 #: how much of the available memory a run may plan to take
 MEMORY_SHARE = 0.8

@@ -77,3 +77,33 @@ def test_blow_up_keeps_the_output_written_so_far(tmp_path):
         last = f["frames"][sorted(f["frames"])[-1]]
         assert last["position"].shape == (case.state.count, 3)
         assert np.isfinite(last["position"][...]).all()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_fused_scan_counts_what_the_detailed_checks_find(dim):
+    """needs_attention's one pass must see every leak, escape, band exit and
+    non-finite value that the NumPy checks behind it would act on."""
+    from fsi.config import DomainBounds
+    from fsi.guards import Container, _scan, container_table
+    from fsi.particles import ParticleState
+
+    rng = np.random.default_rng(7)
+    n = 4000
+    position = rng.uniform(-0.3, 1.3, (n, 3))
+    if dim == 2:
+        position[:, 1] = 0.0
+    density = rng.uniform(600.0, 1400.0, n)
+    kind = rng.integers(0, 2, n).astype(np.int8)
+    state = ParticleState.from_arrays(position, np.zeros((n, 3)), density, 1.0, kind)
+    state.velocity[5, 2] = np.nan
+    container = Container(np.zeros(3), np.array([1.0, 1.0, 0.8]), 0.1)
+    domain = DomainBounds((-0.2, -0.2, -0.2), (1.2, 1.2, 1.2))
+    nonfinite, escaped, out_of_band, leaking = _scan(
+        state.position, state.velocity, state.density, state.kind, np.asarray(domain.lower_m),
+        np.asarray(domain.upper_m), True, 1000.0, 0.7, 1.3, container_table([container]), 0.005, dim)
+    fluid = (state.kind == 0) & np.isfinite(state.velocity).all(axis=1)
+    assert nonfinite == 1
+    assert escaped == int((domain.outside(state.position) & fluid).sum()) > 0
+    ratio = state.density / 1000.0
+    assert out_of_band == int((fluid & ((ratio < 0.7) | (ratio > 1.3))).sum()) > 0
+    assert leaking == int((container.inside_walls(state.position, 0.01, dim) & fluid).sum()) > 0
