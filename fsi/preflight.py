@@ -5,11 +5,14 @@ They catch what the parameter types cannot see alone: particles and bodies
 outside the domain, bodies overlapping walls or each other at the start, a
 speed of sound too low for the water the scene holds, a 2D case with
 particles off its plane, and a scene too large for the machine's memory.
+What is legal but beyond the resolution (a body that would float on less
+than one particle spacing of water) is a ResolutionWarning instead.
 """
 from __future__ import annotations
 
 import math
 import os
+import warnings
 
 import numpy as np
 
@@ -25,6 +28,10 @@ BYTES_PER_PARTICLE = 1000
 MEMORY_SHARE = 0.8
 #: hydrostatic compression g H / c0^2 allowed by the weakly compressible limit
 MAX_HYDROSTATIC_COMPRESSION = 0.01
+
+
+class ResolutionWarning(UserWarning):
+    """The case runs, but dp is too coarse for part of what it models."""
 
 
 def available_memory_bytes() -> int:
@@ -46,6 +53,7 @@ def check_case(case, memory_bytes: int | None = None) -> None:
     check_sound_speed(case)
     check_bodies_clear(case)
     check_memory(case, memory_bytes)
+    warn_light_bodies(case)
 
 
 def check_plane(case) -> None:
@@ -122,6 +130,35 @@ def check_bodies_clear(case) -> None:
             raise ConfigError(f"body {spec.name!r} overlaps {what} at the start ({len(inside)} of its particles "
                               f"inside it, e.g. at {state.position[other].round(4).tolist()} m): move it clear, "
                               "touching at most")
+
+
+def estimated_draft_m(spec, dim: int, rho0: float) -> float | None:
+    """The draft at which a body lighter than the water floats, taken as
+    (rho_body / rho0) x its height (exact for an upright prism); None for a
+    body as dense as the water or denser, or without a closed mesh."""
+    mesh = spec.geometry
+    if mesh is None or not getattr(mesh, "is_watertight", False):
+        return None
+    extents = mesh.bounds[1] - mesh.bounds[0]
+    volume = float(mesh.volume) / (float(extents[1]) if dim == 2 else 1.0)     # per metre of depth in 2D
+    if volume <= 0:
+        return None
+    density = spec.mass.mass_kg / volume
+    return density / rho0 * float(extents[2]) if density < rho0 else None
+
+
+def warn_light_bodies(case) -> None:
+    """A body whose draft is under one particle spacing rides on the kernel
+    support of the surface particles: its draft and motion are not resolved
+    (docs/stability.md, very light bodies)."""
+    p = case.parameters
+    for spec in case.bodies:
+        draft = estimated_draft_m(spec, p.dim, p.reference_density_kg_m3)
+        if draft is not None and draft < p.particle_spacing_m:
+            warnings.warn(f"body {spec.name!r} would float with a draft of about {draft:.3g} m, less than "
+                          f"dp = {p.particle_spacing_m:g} m: the water cannot resolve it (it rides on the "
+                          f"surface particles' kernel); use dp <= {draft / 3:.3g} m", ResolutionWarning,
+                          stacklevel=3)
 
 
 def check_memory(case, memory_bytes: int | None = None) -> None:

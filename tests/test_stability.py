@@ -124,3 +124,22 @@ def test_pressure_noise_without_shepard_or_diffusion_is_the_largest():
     bare = error(shepard_every_steps=0)
     assert error() < 0.95 * bare
     assert error(density_diffusion="fourtakas") < 0.8 * bare
+
+
+def test_a_body_lighter_than_the_resolution_can_float_is_warned_about():
+    """floating_box2d (box 0.1 m high, dp = 0.01 m): at 500 kg/m^3 the draft is
+    5 dp (draft error 0.002, measured); at 20 kg/m^3 it would be 0.2 dp, and
+    the measured draft error is 3.3 (the box sits on the surface particles).
+    The preflight names that before the run."""
+    import warnings
+
+    from fsi.preflight import ResolutionWarning, check_case
+    from fsi.validation.floating_box2d import FloatingBox2D, FloatingBox2DConfig
+
+    light = FloatingBox2D(FloatingBox2DConfig(box_density_kg_m3=20.0))
+    with pytest.warns(ResolutionWarning, match=r"draft of about 0\.002 m, less than dp = 0\.01 m"):
+        check_case(light.build(light.default_dp()))
+    usual = FloatingBox2D()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResolutionWarning)
+        check_case(usual.build(usual.default_dp()))
