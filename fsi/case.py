@@ -79,6 +79,7 @@ class CaseBuilder:
         self._motions: dict[int, PrescribedMotion] = {}
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
+        self._tank_slabs: list[tuple[str, np.ndarray, np.ndarray]] = []     # name, lower, upper corner [m]
         self._containers: list[Container] = []
         self._solids: list[object] = []          # meshes that fluid must not overlap
         self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
@@ -138,8 +139,8 @@ class CaseBuilder:
             low_side[d] = inner_lower[d]
             high_side[d] = inner_upper[d]
             slabs += [(outer_lower, low_side), (high_side, outer_upper)]
-        for k, (low, high) in enumerate(slabs):
-            self._statics.append((f"tank slab {k}", self._slab_mesh(low, high)))
+        self._tank_slabs += [(f"tank slab {len(self._tank_slabs) + k}", low.copy(), high.copy())
+                             for k, (low, high) in enumerate(slabs)]
         return self
 
     def _slab_mesh(self, lower, upper):
@@ -295,8 +296,11 @@ class CaseBuilder:
                                           np.concatenate(ghosts))
         if domain is None:
             domain = default_domain(position, p.support_radius_m)
+        # the tanks' walls as meshes only where a rigid-body backend will need
+        # them for contact (free bodies): a fluid-only case never loads trimesh
+        slabs = [(slab, self._slab_mesh(low, high)) for slab, low, high in self._tank_slabs] if self._bodies else []
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
-                    bodies=list(self._bodies), statics=list(self._statics), structures=structures,
+                    bodies=list(self._bodies), statics=list(self._statics) + slabs, structures=structures,
                     containers=list(self._containers))
 
 

@@ -114,6 +114,8 @@ def check_bodies_clear(case) -> None:
     """No particle of a wall, a structure or another body may lie inside a
     body's mesh: particles sit dp/2 inside their own surface, so solids that
     merely touch pass, and one sunk deeper than dp/2 into another fails."""
+    if not case.bodies:
+        return                  # and trimesh need not be loaded
     from .geometry import overlapping
     state = case.state
     solid = state.kind != ParticleKind.FLUID
