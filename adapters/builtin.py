@@ -114,6 +114,8 @@ class BuiltinAdapter:
         self._bodies: list[_Body] = []
         self._statics: list[tuple[str, object]] = []
         self._contacts = MeshContacts()
+        #: bodies neither integrated nor tested for contact (fsi.coupling: asleep until wet)
+        self._held: set[int] = set()
         self.last_contacts: list[Contact] = []
         #: (B, 3) contact force [N] and torque about the centre of mass [N m] on
         #: each body, the mean over the last step, world frame
@@ -144,6 +146,15 @@ class BuiltinAdapter:
         self.set_state(len(self._bodies) - 1, spec.initial_state)
         return len(self._bodies) - 1
 
+    def set_held(self, body: int, held: bool) -> None:
+        """A held body stays where set_state put it, with no integration and
+        no contact tests, until released (an optional adapter capability)."""
+        self._body(body)
+        if held:
+            self._held.add(body)
+        else:
+            self._held.discard(body)
+
     def add_static(self, name: str, geometry) -> None:
         self._statics.append((name, geometry))
         self._contacts.add_static(np.asarray(geometry.vertices), np.asarray(geometry.faces))
@@ -158,14 +169,15 @@ class BuiltinAdapter:
         h = dt / substeps
         impulse = np.zeros((len(self._bodies), 3))
         angular_impulse = np.zeros((len(self._bodies), 3))
+        moving = [body for index, body in enumerate(self._bodies) if index not in self._held]
         for _ in range(substeps):
-            for body in self._bodies:
+            for body in moving:
                 self._kick_for_step(body, h)
             if self._contacts.possible:
                 linear, angular = self._resolve_contacts(h)
                 impulse += linear
                 angular_impulse += angular
-            for body in self._bodies:
+            for body in moving:
                 self._drift(body, h)
         self.contact_forces = impulse / dt
         self.contact_torques = angular_impulse / dt
@@ -275,7 +287,7 @@ class BuiltinAdapter:
         impulse and angular impulse (about the centre of mass) each body
         received, (B, 3) N s and (B, 3) N m s."""
         contacts = self._contacts.find([b.position for b in self._bodies],
-                                       [to_matrix(b.orientation) for b in self._bodies])
+                                       [to_matrix(b.orientation) for b in self._bodies], skip=self._held)
         self.last_contacts = contacts
         received = np.zeros((len(self._bodies), 3))
         received_angular = np.zeros((len(self._bodies), 3))

@@ -82,22 +82,23 @@ class MeshContacts:
         meshes = sum(hull is not None for hull in self._bodies)
         return meshes >= 2 or (meshes >= 1 and len(self._statics) >= 1)
 
-    def find(self, positions: list[np.ndarray], rotations: list[np.ndarray]) -> list[Contact]:
+    def find(self, positions: list[np.ndarray], rotations: list[np.ndarray], skip=frozenset()) -> list[Contact]:
+        """Every contact at these poses; bodies whose index is in `skip` take no part."""
         placed = []
-        for hull, position, rotation in zip(self._bodies, positions, rotations):
-            if hull is None:
+        for index, (hull, position, rotation) in enumerate(zip(self._bodies, positions, rotations)):
+            if hull is None or index in skip:
                 placed.append(None)
                 continue
             hull.obj.setTransform(fcl.Transform(rotation, position))
             placed.append(hull.placed(position, rotation))
         contacts: list[Contact] = []
         for i, hull in enumerate(self._bodies):
-            if hull is None:
+            if placed[i] is None:
                 continue
             for static in self._statics:
                 contacts += self._pair(static, static.world, None, hull, placed[i], i)
             for j in range(i + 1, len(self._bodies)):
-                if self._bodies[j] is not None:
+                if placed[j] is not None:
                     contacts += self._pair(hull, placed[i], i, self._bodies[j], placed[j], j)
         return contacts
 

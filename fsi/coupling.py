@@ -20,7 +20,8 @@ drift. Groups with a prescribed motion follow the same kinematics.
 A body asleep until wet (RigidBodySpec.asleep_until_wet) costs nothing while
 dry: the pair loop treats its particles as dry wall, it gets no wrench (only
 its weight's opposite, so that the backend holds it) and it is put back at
-its pose after each backend step. It wakes, for good, once a fluid particle
+its pose after each backend step (a backend with set_held, the built-in
+one, skips its integration and contact tests altogether). It wakes, for good, once a fluid particle
 is in a cell next to one of its particles or an awake body's particles come
 within a kernel support of its bounding box.
 """
@@ -117,6 +118,13 @@ class BodyCoupling:
         #: (B,) s, simulated time each body woke (0 for bodies awake from the start, NaN while asleep)
         self.woken_at_s = np.where(self.awake, 0.0, math.nan)
         self._gravity = np.asarray(case.parameters.gravity_m_s2, dtype=float)
+        self._hold_asleep()
+
+    def _hold_asleep(self) -> None:
+        """Tell a backend that can skip held bodies (set_held) which ones sleep."""
+        if hasattr(self.adapter, "set_held"):
+            for i in range(self.body_count):
+                self.adapter.set_held(i, not self.awake[i])
 
     def _group_members(self, state: ParticleState) -> dict[tuple[int, int], np.ndarray]:
         """(kind, group) -> particle indices; rebuilt only when the particles
@@ -154,6 +162,7 @@ class BodyCoupling:
         if "awake" in arrays:
             self.awake = np.array(arrays["awake"], dtype=bool)
             self.woken_at_s = np.array(arrays["woken_at_s"], dtype=float)
+            self._hold_asleep()
         for key, orientation in zip(arrays["placed_keys"], arrays["placed_orientation_wxyz"]):
             kind, index = key.decode().split(":")
             self._orientation[(kind, int(index))] = np.array(orientation)
@@ -203,6 +212,8 @@ class BodyCoupling:
         woken = np.flatnonzero(near & ~self.awake)
         self.awake[woken] = True
         self.woken_at_s[woken] = time_s
+        if len(woken):
+            self._hold_asleep()
         return woken.tolist()
 
     # -- solid states to the fluid ---------------------------------------------

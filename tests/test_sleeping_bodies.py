@@ -79,3 +79,18 @@ def test_the_wake_state_is_part_of_a_checkpoint():
     simulation.coupling.woken_at_s[:] = 0.3
     simulation.coupling.load_state(saved | {"awake": np.array([False]), "woken_at_s": np.array([np.nan])})
     assert not simulation.coupling.awake[0] and math.isnan(simulation.coupling.woken_at_s[0])
+
+
+def test_the_built_in_backend_neither_moves_nor_tests_a_held_body():
+    """Asleep bodies are held in the backend too (set_held): no integration,
+    no contact pairs; released, the body falls under gravity."""
+    simulation = dam_break_towards_a_box(asleep=True)
+    adapter = simulation.coupling.adapter
+    assert adapter._held == {0}
+    adapter.step(1e-3)
+    assert adapter.last_contacts == [] or all(0 not in (c.first, c.second) for c in adapter.last_contacts)
+    np.testing.assert_array_equal(adapter.state(0).position_m, simulation.coupling.specs[0].initial_state.position_m)
+    adapter.set_held(0, False)
+    for _ in range(10):
+        adapter.step(1e-3)
+    assert adapter.state(0).linear_velocity_m_s[2] < 0
