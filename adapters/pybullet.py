@@ -69,6 +69,7 @@ class PyBulletAdapter:
         self._start: list[BodyState] = []
         self._wrenches: list[Wrench] = []
         self._statics: list[int] = []
+        self._held: set[int] = set()
 
     def __del__(self):
         try:
@@ -131,6 +132,24 @@ class PyBulletAdapter:
         self._check(body)
         self._wrenches[body] = wrench
 
+    def set_held(self, body: int, held: bool) -> None:
+        """A held body is static in Bullet (mass 0: not integrated, and never
+        tested against the static geometry) until released (fsi.coupling's
+        asleep-until-wet bodies)."""
+        self._check(body)
+        if held == (body in self._held):
+            return
+        spec = self._specs[body]
+        if held:
+            self._held.add(body)
+            pybullet.changeDynamics(self._ids[body], -1, mass=0.0, physicsClientId=self.client)
+        else:
+            self._held.discard(body)
+            moments = np.linalg.eigvalsh(spec.mass.inertia_kg_m2)
+            pybullet.changeDynamics(self._ids[body], -1, mass=spec.mass.mass_kg, localInertiaDiagonal=moments.tolist(),
+                                    activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
+                                    physicsClientId=self.client)
+
     def step(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ConfigError(f"rigid-body step must be positive, got dt = {dt!r}")
@@ -138,6 +157,8 @@ class PyBulletAdapter:
         pybullet.setPhysicsEngineParameter(fixedTimeStep=dt / substeps, numSubSteps=0, physicsClientId=self.client)
         for _ in range(substeps):
             for index, body in enumerate(self._ids):
+                if index in self._held:
+                    continue
                 wrench = self._wrenches[index]
                 position, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self.client)
                 pybullet.applyExternalForce(body, -1, wrench.force_n.tolist(), list(position),
@@ -146,7 +167,8 @@ class PyBulletAdapter:
                                              physicsClientId=self.client)
             pybullet.stepSimulation(physicsClientId=self.client)
             for index in range(len(self._ids)):
-                self._project(index)
+                if index not in self._held:
+                    self._project(index)
 
     def state(self, body: int) -> BodyState:
         self._check(body)

@@ -19,11 +19,12 @@ drift. Groups with a prescribed motion follow the same kinematics.
 
 A body asleep until wet (RigidBodySpec.asleep_until_wet) costs nothing while
 dry: the pair loop treats its particles as dry wall, it gets no wrench (only
-its weight's opposite, so that the backend holds it) and it is put back at
-its pose after each backend step (a backend with set_held, the built-in
-one, skips its integration and contact tests altogether). It wakes, for good, once a fluid particle
-is in a cell next to one of its particles or an awake body's particles come
-within a kernel support of its bounding box.
+its weight's opposite, so that any backend holds it) and it is put back at
+its pose after each backend step; a backend with set_held (both of ours)
+also skips its integration and its contact tests against the static
+geometry. It wakes, for good, once a fluid particle is in a cell next to one
+of its particles or an awake body's particles come within a kernel support
+of its bounding box.
 """
 from __future__ import annotations
 

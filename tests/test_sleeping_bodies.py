@@ -94,3 +94,24 @@ def test_the_built_in_backend_neither_moves_nor_tests_a_held_body():
     for _ in range(10):
         adapter.step(1e-3)
     assert adapter.state(0).linear_velocity_m_s[2] < 0
+
+
+def test_pybullet_holds_an_asleep_body_static_and_releases_it():
+    pytest.importorskip("pybullet")
+    from fsi.backends import make_adapter
+    from fsi.geometry import mass_properties
+
+    adapter = make_adapter("pybullet", gravity_m_s2=(0.0, 0.0, -9.81))
+    mesh = box_prism(0.1, 0.1, (0.0, 0.0, 1.0))
+    mass = mass_properties(mesh, 3, 800.0, None, what="box")
+    adapter.add_body(RigidBodySpec("box", mass, BodyState(mass.centre_of_mass_m), geometry=mesh,
+                                   asleep_until_wet=True))
+    adapter.set_held(0, True)
+    for _ in range(20):
+        adapter.step(1e-3)
+    np.testing.assert_allclose(adapter.state(0).position_m, mass.centre_of_mass_m, atol=1e-12)
+    adapter.set_held(0, False)
+    for _ in range(20):
+        adapter.step(1e-3)
+    state = adapter.state(0)
+    assert state.linear_velocity_m_s[2] == pytest.approx(-9.81 * 0.02, rel=0.05)
