@@ -26,7 +26,7 @@ from numba import njit, prange
 from .config import IntegratorName, SPHParameters
 from .particles import ParticleKind, ParticleState
 from .rates import Rates
-from .terms.boundary import clamp_boundary_density
+from .terms.boundary import boundary_density
 
 FLUID = int(ParticleKind.FLUID)
 
@@ -48,7 +48,7 @@ def _verlet_update(kind, position, velocity, density, velocity_previous, density
         rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
         density_previous[i] = density[i]
         if kind[i] != FLUID:
-            density[i] = max(rho_new, rho0)          # fsi.terms.boundary: DBC walls never pull
+            density[i] = boundary_density(rho_new, rho0)
             continue
         density[i] = rho_new
         for d in range(3):
@@ -77,10 +77,11 @@ class VerletIntegrator:
 
 
 @njit(cache=True, parallel=True)
-def _symplectic_predict(kind, position, velocity, density, acceleration, density_rate, xsph, dt):
+def _symplectic_predict(kind, position, velocity, density, acceleration, density_rate, xsph, dt, rho0):
     for i in prange(position.shape[0]):
         density[i] += 0.5 * dt * density_rate[i]
         if kind[i] != FLUID:
+            density[i] = boundary_density(density[i], rho0)
             continue
         for d in range(3):
             position[i, d] += 0.5 * dt * (velocity[i, d] + xsph[i, d])
@@ -89,10 +90,11 @@ def _symplectic_predict(kind, position, velocity, density, acceleration, density
 
 @njit(cache=True, parallel=True)
 def _symplectic_correct(kind, position, velocity, density, position_start, velocity_start, density_start,
-                        acceleration, density_rate, xsph, dt):
+                        acceleration, density_rate, xsph, dt, rho0):
     for i in prange(position.shape[0]):
         density[i] = density_start[i] + dt * density_rate[i]
         if kind[i] != FLUID:
+            density[i] = boundary_density(density[i], rho0)
             continue
         for d in range(3):
             v_new = velocity_start[i, d] + dt * acceleration[i, d]
@@ -110,13 +112,11 @@ class SymplecticIntegrator:
         velocity_start = state.velocity.copy()
         density_start = state.density.copy()
         _symplectic_predict(state.kind, state.position, state.velocity, state.density,
-                            rates.acceleration, rates.density_rate, rates.xsph_velocity, dt)
-        clamp_boundary_density(state, rho0)
+                            rates.acceleration, rates.density_rate, rates.xsph_velocity, dt, rho0)
         half = evaluate(state, time_s + 0.5 * dt)
         _symplectic_correct(state.kind, state.position, state.velocity, state.density,
                             position_start, velocity_start, density_start,
-                            half.acceleration, half.density_rate, half.xsph_velocity, dt)
-        clamp_boundary_density(state, rho0)
+                            half.acceleration, half.density_rate, half.xsph_velocity, dt, rho0)
         # Keeps the Verlet history meaningful should a run switch schemes.
         state.velocity_previous[:] = velocity_start
         state.density_previous[:] = density_start

@@ -7,11 +7,10 @@ Their density is not let fall below rho0: a negative wall pressure would pull
 fluid onto the wall."""
 from __future__ import annotations
 
-import numpy as np
-
-from ..particles import ParticleKind, ParticleState
+from numba import njit
 
 
-def clamp_boundary_density(state: ParticleState, rho0: float) -> None:
-    boundary = state.kind != ParticleKind.FLUID
-    np.maximum(state.density, rho0, out=state.density, where=boundary)
+@njit(cache=True, inline="always")
+def boundary_density(density, rho0):
+    """A boundary particle's density after an update [kg/m^3]: never below rho0."""
+    return max(density, rho0)
