@@ -32,53 +32,36 @@ def normalisation(kernel: KernelName, dim: int, h: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def kernel_value(q, alpha_d, kernel_id):
-    if kernel_id == CUBIC_SPLINE:
-        if q < 1.0:
-            return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-        if q < 2.0:
-            t = 2.0 - q
-            return alpha_d * 0.25 * t * t * t
-        return 0.0
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        return alpha_d * t * t * t * t * (2.0 * q + 1.0)
-    return 0.0
-
-
-@njit(cache=True, inline="always")
-def gradient_factor(r, h, alpha_d, kernel_id):
-    """(dW/dr) / r, so that grad_a W_ab = factor * r_ab (r_ab = r_a - r_b)."""
-    q = r / h
-    if kernel_id == CUBIC_SPLINE:
-        if q < 1.0:
-            # d/dr of alpha (1 - 1.5 q^2 + 0.75 q^3) / r = alpha (-3 + 2.25 q) / h^2
-            return alpha_d * (-3.0 + 2.25 * q) / (h * h)
-        if q < 2.0:
-            t = 2.0 - q
-            return -0.75 * alpha_d * t * t / (h * r)
-        return 0.0
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        # dW/dq = -5 q alpha (1 - q/2)^3, and q / r = 1 / h
-        return -5.0 * alpha_d * t * t * t / (h * h)
-    return 0.0
-
-
-@njit(cache=True, inline="always")
 def kernel_and_gradient(r, inverse_h, alpha_d, kernel_id):
-    """(W, F) at distance r < 2h in one evaluation, F as in gradient_factor;
-    the pair loop needs both for the same pair and they share their powers."""
+    """(W, F) at distance r: the kernel and F = (dW/dr) / r, so that
+    grad_a W_ab = F * r_ab (r_ab = r_a - r_b); both 0 beyond 2h. One
+    evaluation, since the pair loop needs both and they share their powers."""
     q = r * inverse_h
+    if q >= 2.0:
+        return 0.0, 0.0
     scale = alpha_d * inverse_h * inverse_h
     if kernel_id == CUBIC_SPLINE:
         if q < 1.0:
+            # d/dr of alpha (1 - 1.5 q^2 + 0.75 q^3) / r = alpha (-3 + 2.25 q) / h^2
             return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q), scale * (-3.0 + 2.25 * q)
         t = 2.0 - q
         return alpha_d * 0.25 * t * t * t, -0.75 * scale * t * t / q
     t = 1.0 - 0.5 * q
     t3 = t * t * t
+    # dW/dq = -5 q alpha (1 - q/2)^3, and q / r = 1 / h
     return alpha_d * t3 * t * (2.0 * q + 1.0), -5.0 * scale * t3
+
+
+@njit(cache=True, inline="always")
+def kernel_value(q, alpha_d, kernel_id):
+    """W at q = r / h."""
+    return kernel_and_gradient(q, 1.0, alpha_d, kernel_id)[0]
+
+
+@njit(cache=True, inline="always")
+def gradient_factor(r, h, alpha_d, kernel_id):
+    """(dW/dr) / r, so that grad_a W_ab = factor * r_ab (r_ab = r_a - r_b)."""
+    return kernel_and_gradient(r, 1.0 / h, alpha_d, kernel_id)[1]
 
 
 def kernel_values(r: np.ndarray, h: float, kernel: KernelName, dim: int) -> np.ndarray:
