@@ -97,19 +97,10 @@ class Container:
         side wall: past the first layer of wall particles, where no fluid
         particle can be unless it is leaking through (above the walls' top,
         water that overtops is not a leak)."""
-        lower, upper, t = self.inner_lower_m, self.inner_upper_m, self.wall_thickness_m
-        margin = 0.5 * dp
-        axes = (0, 2) if dim == 2 else (0, 1, 2)
-        horizontal = [d for d in axes if d != 2]
-        below_top = position[:, 2] <= upper[2]
-        within_outer = np.ones(len(position), dtype=bool)
-        for d in horizontal:
-            within_outer &= (position[:, d] >= lower[d] - t) & (position[:, d] <= upper[d] + t)
-        within_outer &= position[:, 2] >= lower[2] - t
-        past_inner = position[:, 2] < lower[2] - margin
-        for d in horizontal:
-            past_inner |= (position[:, d] < lower[d] - margin) | (position[:, d] > upper[d] + margin)
-        return below_top & within_outer & past_inner
+        inside = np.empty(len(position), dtype=bool)
+        _inside_walls_mask(np.ascontiguousarray(position, dtype=np.float64), container_table([self]), 0.5 * dp,
+                           dim, inside)
+        return inside
 
 
 def fluid_inside_walls(state: ParticleState, containers, dp: float, dim: int) -> np.ndarray:
@@ -151,9 +142,35 @@ def check_bodies(names, states, domain: DomainBounds, step: int, time_s: float) 
 
 def container_table(containers) -> np.ndarray:
     """(C, 7) rows inner_lower (3), inner_upper (3), wall thickness [m] of the
-    containers, for `needs_attention`; the test itself is Container.inside_walls."""
+    containers, as the Numba checks below take them."""
     rows = [np.concatenate([c.inner_lower_m, c.inner_upper_m, [c.wall_thickness_m]]) for c in containers]
     return np.array(rows, dtype=np.float64).reshape(len(rows), 7)
+
+
+@njit(cache=True, inline="always")
+def _inside_walls(position, i, containers, c, margin, dim):
+    """Container.inside_walls for point i and container row c: below the
+    walls' top, within their outer faces, and past the inner ones by margin."""
+    t = containers[c, 6]
+    if position[i, 2] > containers[c, 5] or position[i, 2] < containers[c, 2] - t:
+        return False
+    within = True
+    past = position[i, 2] < containers[c, 2] - margin
+    for d in range(0, 2 if dim == 3 else 1):
+        x = position[i, d]
+        within = within and containers[c, d] - t <= x <= containers[c, 3 + d] + t
+        past = past or x < containers[c, d] - margin or x > containers[c, 3 + d] + margin
+    return within and past
+
+
+@njit(cache=True, parallel=True)
+def _inside_walls_mask(position, containers, margin, dim, inside):
+    for i in prange(position.shape[0]):
+        inside[i] = False
+        for c in range(containers.shape[0]):
+            if _inside_walls(position, i, containers, c, margin, dim):
+                inside[i] = True
+                break
 
 
 @njit(cache=True, parallel=True)
@@ -184,16 +201,7 @@ def _scan(position, velocity, density, kind, domain_lower, domain_upper, check_d
                     escaped += 1
                     break
         for c in range(containers.shape[0]):
-            t = containers[c, 6]
-            if position[i, 2] > containers[c, 5] or position[i, 2] < containers[c, 2] - t:
-                continue
-            within = True
-            past = position[i, 2] < containers[c, 2] - margin
-            for d in range(0, 2 if dim == 3 else 1):
-                x = position[i, d]
-                within = within and containers[c, d] - t <= x <= containers[c, 3 + d] + t
-                past = past or x < containers[c, d] - margin or x > containers[c, 3 + d] + margin
-            if within and past:
+            if _inside_walls(position, i, containers, c, margin, dim):
                 leaking += 1
                 break
     return nonfinite, escaped, out_of_band, leaking

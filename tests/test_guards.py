@@ -82,7 +82,7 @@ def test_blow_up_keeps_the_output_written_so_far(tmp_path):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_the_fused_scan_counts_what_the_detailed_checks_find(dim):
     """needs_attention's one pass must see every leak, escape, band exit and
-    non-finite value that the NumPy checks behind it would act on."""
+    non-finite value that the detailed checks behind it would act on."""
     from fsi.config import DomainBounds
     from fsi.guards import Container, _scan, container_table
     from fsi.particles import ParticleState
