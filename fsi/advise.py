@@ -184,24 +184,16 @@ def advise(case_name: str, metric: str, target: float, variant: str = "baseline"
                 break
         notes.append(f"data: {len(runs)} run(s) made by the advisor, coarse to fine")
 
-    completed = [r for r in runs if r.status == "completed" and math.isfinite(r.error)]
-    dp = np.array([r.dp for r in completed])
-    error_fit = _power_fit(dp, np.array([r.error for r in completed]))
-    cost_fit = _power_fit(dp, np.array([r.wall_s for r in completed]))
-    order = error_fit[1] if error_fit else None
-    cost_exponent = -cost_fit[1] if cost_fit else None
+    completed, error_fit, cost_fit = _fits(runs)
     meeting = [r for r in completed if r.error <= target]
     if meeting:
         best = max(meeting, key=lambda r: r.dp)
         advice = Advice(case_name, variant, metric, target, best.dp, "measured", best.wall_s, runs,
-                        order, cost_exponent, notes=notes)
+                        error_fit[1] if error_fit else None, -cost_fit[1] if cost_fit else None, notes=notes)
         if verify:
             advice.verified = {"dp": best.dp, metric: best.error, "wall_s": best.wall_s,
                                "met": True, "note": "the measured run itself"}
         return advice
-    if error_fit is None or cost_fit is None:
-        raise ConfigError(f"no run meets {metric} <= {target} (best {min((r.error for r in completed), default=math.nan):.4g}) "
-                          "and fewer than two resolutions completed to extrapolate from; give more --dp values")
     advice = _extrapolate(case_name, scheme, variant, metric, target, runs, default_dp, notes, finer_than=math.inf)
     if not verify:
         return advice
@@ -225,13 +217,22 @@ def advise(case_name: str, metric: str, target: float, variant: str = "baseline"
     return advice
 
 
+def _fits(runs: list[AdviceRun]):
+    """(completed runs, error fit, wall-time fit): each fit (log A, p) of
+    A dp^p over the completed runs, None with fewer than two dp."""
+    completed = [r for r in runs if r.status == "completed" and math.isfinite(r.error)]
+    dp = np.array([r.dp for r in completed])
+    return (completed, _power_fit(dp, np.array([r.error for r in completed])),
+            _power_fit(dp, np.array([r.wall_s for r in completed])))
+
+
 def _extrapolate(case_name, scheme, variant, metric, target, runs, default_dp, notes, finer_than) -> Advice:
     """The extrapolated advice from power laws fitted to the completed runs,
     at an accepted spacing below both the fit's dp and `finer_than`."""
-    completed = [r for r in runs if r.status == "completed" and math.isfinite(r.error)]
-    dp = np.array([r.dp for r in completed])
-    error_fit = _power_fit(dp, np.array([r.error for r in completed]))
-    cost_fit = _power_fit(dp, np.array([r.wall_s for r in completed]))
+    completed, error_fit, cost_fit = _fits(runs)
+    if error_fit is None or cost_fit is None:
+        raise ConfigError(f"no run meets {metric} <= {target} (best {min((r.error for r in completed), default=math.nan):.4g}) "
+                          "and fewer than two resolutions completed to extrapolate from; give more --dp values")
     order = error_fit[1]
     if order <= 0:
         raise ConfigError(f"no run meets {metric} <= {target}, and {metric} does not fall as dp shrinks "

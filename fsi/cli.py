@@ -268,8 +268,7 @@ def cmd_advise(args) -> int:
 def cmd_study(args) -> int:
     from .study import plan, run_study
 
-    floats = _spacings
-    points = plan(args.case, floats(args.dp) if args.dp else None,
+    points = plan(args.case, _spacings(args.dp) if args.dp else None,
                   [v.strip() for v in args.variants.split(",")] if args.variants else None)
     out = Path(args.out or Path("runs") / f"study_{args.case}")
 
