@@ -18,11 +18,11 @@ with r_k^body its offset from the centre of mass at t = 0, so positions never
 drift. Groups with a prescribed motion follow the same kinematics.
 
 A body asleep until wet (RigidBodySpec.asleep_until_wet) costs nothing while
-dry: the pair loop treats its particles as dry wall, it gets no wrench (only
-its weight's opposite, so that any backend holds it) and it is put back at
-its pose after each backend step; a backend with set_held (both of ours)
-also skips its integration and its contact tests against the static
-geometry. It wakes, for good, once a fluid particle is in a cell next to one
+dry: the pair loop treats its particles as dry wall and it gets no wrench.
+A backend with set_held (both of ours) keeps it still, skipping its
+integration and its contact tests against the static geometry; any other
+backend is given its weight's opposite and has it put back at its pose after
+each step. It wakes, for good, once a fluid particle is in a cell next to one
 of its particles or an awake body's particles come within a kernel support
 of its bounding box.
 """
@@ -180,15 +180,19 @@ class BodyCoupling:
             self.last_forces, self.last_torques = fluid_wrenches(state, rates.acceleration, centres)
             self.last_contact_forces, self.last_contact_torques = fluid_wrenches(state, rates.contact_acceleration,
                                                                                  centres)
+        # asleep bodies: a backend with set_held keeps them; any other is given
+        # their weight's opposite and has them put back after its step
+        hold_here = not hasattr(self.adapter, "set_held")
         for i, spec in enumerate(self.specs):
             if self.awake[i]:
                 self.adapter.apply_wrench(i, Wrench(self.last_forces[i] + self.last_contact_forces[i],
                                                     self.last_torques[i] + self.last_contact_torques[i]))
-            else:                # its weight balanced: the backend has nothing to move
+            elif hold_here:
                 self.adapter.apply_wrench(i, Wrench(-spec.mass.mass_kg * self._gravity, np.zeros(3)))
         self.adapter.step(dt)
-        for i in np.flatnonzero(~self.awake):
-            self.adapter.set_state(int(i), self.specs[i].initial_state)
+        if hold_here:
+            for i in np.flatnonzero(~self.awake):
+                self.adapter.set_state(int(i), self.specs[i].initial_state)
 
     def wake_bodies(self, state: ParticleState, cells, support_m: float, time_s: float) -> list[int]:
         """Wake the asleep bodies that fluid or an awake body has reached; returns their indices."""

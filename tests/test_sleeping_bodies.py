@@ -115,3 +115,34 @@ def test_pybullet_holds_an_asleep_body_static_and_releases_it():
         adapter.step(1e-3)
     state = adapter.state(0)
     assert state.linear_velocity_m_s[2] == pytest.approx(-9.81 * 0.02, rel=0.05)
+
+
+class _BackendWithoutHolding:
+    """The adapter protocol only (no set_held), over the built-in backend."""
+
+    name = "plain"
+
+    def __init__(self):
+        from fsi.backends import make_adapter
+        self._inner = make_adapter("builtin", gravity_m_s2=(0.0, 0.0, -9.81))
+
+    body_count = property(lambda self: self._inner.body_count)
+
+    def __getattr__(self, attribute):
+        if attribute == "set_held":
+            raise AttributeError(attribute)
+        return getattr(self._inner, attribute)
+
+
+def test_a_backend_without_set_held_is_made_to_hold_the_body():
+    p = SPHParameters(dim=2, particle_spacing_m=DP, sound_speed_m_s=dam_break_sound_speed(0.3))
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, 0.3)).add_tank((0, 0, 0), (1.2, 0, 0.5))
+    builder.add_body("box", box_prism(0.1, 0.1, (0.9, 0.0, 0.05 + 0.5 * DP)), density_kg_m3=800.0,
+                     asleep_until_wet=True)
+    simulation = Simulation(builder.build("box"), adapter=_BackendWithoutHolding())
+    assert not hasattr(simulation.coupling.adapter, "set_held")
+    for _ in range(30):
+        simulation.step()
+    state = simulation.coupling.body_states()[0]
+    np.testing.assert_array_equal(state.position_m, simulation.coupling.specs[0].initial_state.position_m)
+    np.testing.assert_array_equal(state.linear_velocity_m_s, 0.0)
