@@ -34,16 +34,23 @@ class ResolutionWarning(UserWarning):
     """The case runs, but dp is too coarse for part of what it models."""
 
 
-def available_memory_bytes() -> int:
-    """MemAvailable from /proc/meminfo, else the physical memory."""
+def proc_kib_field_bytes(path: str, field: str) -> int | None:
+    """A 'Field:  N kB' line of a Linux /proc file, in bytes; None where the
+    file or the field is missing."""
     try:
-        with open("/proc/meminfo") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
+        with open(path) as table:
+            for line in table:
+                if line.startswith(field + ":"):
                     return int(line.split()[1]) * 1024
     except OSError:
         pass
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    return None
+
+
+def available_memory_bytes() -> int:
+    """MemAvailable from /proc/meminfo, else the physical memory."""
+    available = proc_kib_field_bytes("/proc/meminfo", "MemAvailable")
+    return available if available is not None else os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 def check_case(case, memory_bytes: int | None = None) -> None:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from ..case import Case, CaseBuilder
 from ..config import KernelName, SPHParameters, dam_break_sound_speed
+from ..preflight import proc_kib_field_bytes
 
 
 @dataclass(frozen=True)
@@ -65,14 +66,8 @@ def build_bench_case(bench: DamBreakBench, size: str = SUMMARY_SIZE) -> Case:
 
 def _peak_rss_bytes() -> int:
     """Peak resident memory of this process since the last reset."""
-    try:
-        with open("/proc/self/status") as status:
-            for line in status:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = proc_kib_field_bytes("/proc/self/status", "VmHWM")
+    return peak if peak is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 def _reset_peak_rss() -> bool:
