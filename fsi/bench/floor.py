@@ -15,6 +15,7 @@ from numba import njit, prange
 
 from ..kernels import gradient_factor
 from ..neighbors import row_range
+from ..terms.eos import pressure as tait_pressure
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -59,7 +60,7 @@ def time_floor(simulation, passes: int) -> float:
 
     simulation._update_neighbours()
     state, cells, c = simulation.state, simulation.cells, simulation.fluid_rates.constants
-    pressure = c.tait_b * ((state.density / c.rho0) ** c.gamma - 1.0)
+    pressure = tait_pressure(state.density, c.rho0, c.tait_b, c.gamma)
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
     arguments = (state.position, state.velocity, state.density, pressure, state.mass, cells.cell_start,
