@@ -189,7 +189,9 @@ def cmd_bench(args) -> int:
         raise ConfigError("--threads takes positive thread counts")
     progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
                                                        file=sys.stderr, flush=True))
-    results = run_benchmarks(cases, sizes, threads, progress)
+    if args.repeats < 1:
+        raise ConfigError("--repeats takes a positive count")
+    results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats)
     if args.json:
         print(json.dumps(summary(results) if args.summary else results))
         return 0
@@ -322,6 +324,9 @@ def main(argv=None) -> int:
     bench.add_argument("--cases", default="dambreak2d,dambreak3d")
     bench.add_argument("--sizes", default=None,
                        help="comma list of small, medium, large (default all three; with --summary, medium)")
+    bench.add_argument("--repeats", type=int, default=1,
+                       help="measure everything R times in interleaved rounds and keep each row's fastest "
+                            "(a shared machine's noise spreads single runs by about +-10 %%)")
     bench.set_defaults(handler=cmd_bench)
 
     members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")

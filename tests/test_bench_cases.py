@@ -5,7 +5,7 @@ pressure and continuity terms as the solver."""
 import numpy as np
 import pytest
 
-from fsi.bench import BENCH_CASES, SUMMARY_SIZE, build_bench_case, cost_flatness, summary
+from fsi.bench import BENCH_CASES, SUMMARY_SIZE, best_of_repeats, build_bench_case, cost_flatness, summary
 from fsi.bench.floor import floor_pass
 from fsi.config import KernelName
 from fsi.system import Simulation
@@ -76,3 +76,14 @@ def test_cost_flatness_is_the_spread_of_throughput_over_sizes():
     rows = [_row("dambreak3d", s, 2, rate) for s, rate in (("small", 4.0), ("medium", 5.0), ("large", 3.2))]
     assert cost_flatness(rows, "dambreak3d", 2) == pytest.approx(5.0 / 3.2)
     assert cost_flatness(rows, "dambreak3d", 1) is None
+
+
+def test_repeats_keep_each_rows_fastest_run_its_slowest_beside_it_and_the_largest_memory():
+    runs = [dict(_row("dambreak2d", "small", 2, rate), bytes_per_particle=memory)
+            for rate, memory in ((3.0, 150.0), (4.0, 140.0), (3.5, 160.0))]
+    runs.append(_row("dambreak2d", "medium", 2, 9.0))
+    rows = {r["size"]: r for r in best_of_repeats(runs)}
+    assert rows["small"]["particle_steps_per_s"] == 4.0
+    assert rows["small"]["slowest_particle_steps_per_s"] == 3.0
+    assert rows["small"]["bytes_per_particle"] == 160.0
+    assert rows["small"]["repeats"] == 3 and rows["medium"]["repeats"] == 1

@@ -70,6 +70,13 @@ def _peak_rss_bytes() -> int:
     return peak if peak is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
+def _file_backed_rss_bytes() -> int | None:
+    """Resident pages of mapped files (shared libraries: libllvmlite alone is
+    about 68 MiB after Numba's first call), shared with every process that
+    maps them and dropped by the kernel under pressure, unlike the heap."""
+    return proc_kib_field_bytes("/proc/self/status", "RssFile")
+
+
 def _reset_peak_rss() -> bool:
     """Start the peak-memory count afresh (Linux: clear_refs 5); False where that is not possible."""
     try:
@@ -107,6 +114,10 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
         simulation.step()
     wall = time.perf_counter() - start
     peak_rss = _peak_rss_bytes()
+    # No peak of the private part alone exists; the file-backed part does not
+    # grow while stepping (no library is loaded), so this is its peak.
+    file_backed = _file_backed_rss_bytes()
+    peak_private = peak_rss - file_backed if file_backed is not None else math.nan
     particles = case.state.count
     floor_s = time_floor(simulation, max(3, steps // 10))
     phases = {phase: seconds / steps for phase, seconds in simulation.timings.as_dict().items()}
@@ -118,6 +129,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
             "floor_particle_steps_per_s": particles / floor_s, "fraction_of_floor": throughput * floor_s / particles,
             "peak_rss_bytes": peak_rss, "bytes_per_particle": peak_rss / particles,
             "bytes_per_particle_above_baseline": (peak_rss - baseline_rss) / particles,
+            "private_bytes_per_particle": peak_private / particles, "file_backed_rss_bytes": file_backed,
             "baseline_rss_bytes": baseline_rss, "build_peak_rss_bytes": build_peak_rss,
             "peak_is_stepping_only": peak_was_reset}
 
@@ -128,19 +140,47 @@ def default_steps(name: str, size: str) -> int:
 
 
 def run_benchmarks(cases=("dambreak2d", "dambreak3d"), sizes=("small", "medium", "large"), threads=(1, 2),
-                   progress=None) -> list[dict]:
-    """One subprocess per (case, size, threads); `progress(result)` after each."""
-    results = []
-    for name in cases:
-        for size in sizes:
-            steps = default_steps(name, size)
-            for count in threads:
-                output = subprocess.run([sys.executable, "-m", "fsi.bench", name, size, str(count), str(steps)],
-                                        check=True, capture_output=True, text=True).stdout
-                results.append(json.loads(output.strip().splitlines()[-1]))
-                if progress is not None:
-                    progress(results[-1])
-    return results
+                   progress=None, repeats: int = 1) -> list[dict]:
+    """One subprocess per (case, size, threads) and repeat; `progress(result)`
+    after each. With repeats > 1 the measurements run in interleaved rounds
+    (every case, size and thread count once per round), so that a slow spell
+    of a shared machine falls on all sizes alike rather than on one, and each
+    row keeps its fastest repeat (see best_of_repeats)."""
+    measurements = []
+    for _ in range(repeats):
+        for name in cases:
+            for size in sizes:
+                steps = default_steps(name, size)
+                for count in threads:
+                    output = subprocess.run([sys.executable, "-m", "fsi.bench", name, size, str(count), str(steps)],
+                                            check=True, capture_output=True, text=True).stdout
+                    measurements.append(json.loads(output.strip().splitlines()[-1]))
+                    if progress is not None:
+                        progress(measurements[-1])
+    return best_of_repeats(measurements)
+
+
+def best_of_repeats(measurements: list[dict]) -> list[dict]:
+    """One row per (case, size, threads): its fastest repeat (noise on a
+    shared machine only ever adds time, as timeit's documentation argues),
+    with the slowest repeat's throughput and the largest peak memory of all
+    repeats beside it, so that neither the spread nor a memory peak is hidden."""
+    rows = {}
+    for m in measurements:
+        key = (m["case"], m["size"], m["threads"])
+        rows.setdefault(key, []).append(m)
+    best = []
+    for repeats in rows.values():
+        row = dict(max(repeats, key=lambda m: m["particle_steps_per_s"]))
+        row["repeats"] = len(repeats)
+        row["slowest_particle_steps_per_s"] = min(m["particle_steps_per_s"] for m in repeats)
+        for field in ("peak_rss_bytes", "bytes_per_particle", "bytes_per_particle_above_baseline",
+                      "private_bytes_per_particle"):
+            values = [m[field] for m in repeats if m.get(field) is not None]
+            if values:
+                row[field] = max(values)
+        best.append(row)
+    return best
 
 
 PHASES = ("neighbours", "fluid_forces", "integration", "coupling", "output", "other")
@@ -149,17 +189,18 @@ PHASES = ("neighbours", "fluid_forces", "integration", "coupling", "output", "ot
 def print_table(results: list[dict], file=None) -> None:
     file = file or sys.stdout
     baseline = {(r["case"], r["size"]): r["particle_steps_per_s"] for r in results if r["threads"] == 1}
-    print(f"{'case':<11}{'size':<7}{'thr':>4}{'particles':>10}{'steps':>6}{'p-steps/s':>11}{'vs 1 thr':>9}"
-          f"{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}  ms per step: "
+    print(f"{'case':<11}{'size':<7}{'thr':>4}{'particles':>10}{'steps':>6}{'p-steps/s':>11}{'slowest':>10}{'vs 1 thr':>9}"
+          f"{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}{'B priv':>7}  ms per step: "
           + " / ".join(PHASES), file=file)
     for r in results:
         phases = r["time_per_step_s"]
         one = baseline.get((r["case"], r["size"]))
         ratio = r["particle_steps_per_s"] / one if one else float("nan")
         print(f"{r['case']:<11}{r['size']:<7}{r['threads']:>4}{r['particles']:>10}{r['steps']:>6}"
-              f"{r['particle_steps_per_s']:>11.3e}{ratio:>9.2f}{r['floor_particle_steps_per_s']:>10.2e}"
+              f"{r['particle_steps_per_s']:>11.3e}{r.get('slowest_particle_steps_per_s', math.nan):>10.2e}"
+              f"{ratio:>9.2f}{r['floor_particle_steps_per_s']:>10.2e}"
               f"{r['fraction_of_floor']:>7.2f}{r['bytes_per_particle']:>7.0f}"
-              f"{r['bytes_per_particle_above_baseline']:>8.0f}  "
+              f"{r['bytes_per_particle_above_baseline']:>8.0f}{r.get('private_bytes_per_particle', math.nan):>7.0f}  "
               + " / ".join(f"{phases[p] * 1e3:.2f}" for p in PHASES), file=file)
 
 
@@ -171,7 +212,9 @@ def summary(results: list[dict]) -> dict:
             continue
         if r["case"] not in chosen or r["threads"] > chosen[r["case"]]["threads"]:
             chosen[r["case"]] = {"particles": r["particles"], "particle_steps_per_s": r["particle_steps_per_s"],
-                                 "bytes_per_particle": r["bytes_per_particle"], "threads": r["threads"],
+                                 "bytes_per_particle": r["bytes_per_particle"],
+                                 "private_bytes_per_particle": r.get("private_bytes_per_particle"),
+                                 "threads": r["threads"],
                                  "fraction_of_floor": r["fraction_of_floor"]}
     return chosen
 
