@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Callable, Protocol
 
+import numpy as np
 from numba import njit, prange
 
 from .config import IntegratorName, SPHParameters
@@ -103,23 +104,31 @@ def _symplectic_correct(kind, position, velocity, density, position_start, veloc
 
 
 class SymplecticIntegrator:
+    """The start of the step (r^n, v^n, rho^n) is kept in the Verlet history
+    arrays for v and rho, which then hold v^n and rho^n as a Verlet step would
+    leave them (a run may switch schemes), and in one position array kept
+    between steps: no allocation in the step."""
+
     def __init__(self, parameters: SPHParameters):
         self.parameters = parameters
+        self._position_start = np.empty((0, 3))
 
     def advance(self, state, rates, time_s, dt, evaluate) -> None:
         rho0 = self.parameters.reference_density_kg_m3
-        position_start = state.position.copy()
-        velocity_start = state.velocity.copy()
-        density_start = state.density.copy()
+        if self._position_start.shape != state.position.shape:      # first step, or particles removed
+            self._position_start = np.empty_like(state.position)
+        position_start = self._position_start
+        position_start[:] = state.position
+        velocity_start = state.velocity_previous
+        velocity_start[:] = state.velocity
+        density_start = state.density_previous
+        density_start[:] = state.density
         _symplectic_predict(state.kind, state.position, state.velocity, state.density,
                             rates.acceleration, rates.density_rate, rates.xsph_velocity, dt, rho0)
         half = evaluate(state, time_s + 0.5 * dt)
         _symplectic_correct(state.kind, state.position, state.velocity, state.density,
                             position_start, velocity_start, density_start,
                             half.acceleration, half.density_rate, half.xsph_velocity, dt, rho0)
-        # Keeps the Verlet history meaningful should a run switch schemes.
-        state.velocity_previous[:] = velocity_start
-        state.density_previous[:] = density_start
 
 
 def make_integrator(parameters: SPHParameters) -> Integrator:

@@ -62,3 +62,21 @@ def test_verlet_with_euler_steps_stays_accurate():
     """The Euler corrective step every 40 steps costs accuracy only mildly."""
     position_error, _ = final_error(VerletIntegrator, 0.001, verlet_euler_every_steps=40)
     assert position_error < 2e-3
+
+
+def test_a_symplectic_step_leaves_the_start_of_the_step_in_the_verlet_history():
+    """v^n and rho^n, where a Verlet step would leave them, so that a run can
+    switch schemes; and the step's position copy is kept from step to step."""
+    parameters = SPHParameters(dim=3, particle_spacing_m=0.1, sound_speed_m_s=10.0, integrator="symplectic")
+    state = ParticleState.from_arrays(np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.0]]), np.array([[0.0, 2.0, 0.0]] * 2),
+                                      RHO0 + 10.0, 1.0, ParticleKind.FLUID)
+    integrator = SymplecticIntegrator(parameters)
+    kept = None
+    for n in range(3):
+        velocity_start, density_start = state.velocity.copy(), state.density.copy()
+        integrator.advance(state, oscillator_rates(state), n * 0.01, 0.01, oscillator_rates)
+        np.testing.assert_array_equal(state.velocity_previous, velocity_start)
+        np.testing.assert_array_equal(state.density_previous, density_start)
+        assert not np.array_equal(state.velocity, velocity_start)
+        kept = kept if kept is not None else integrator._position_start
+        assert integrator._position_start is kept
