@@ -187,10 +187,10 @@ def cmd_bench(args) -> int:
                 raise ConfigError(f"unknown size {size!r} for {name}; choose from {', '.join(BENCH_CASES[name].spacing_m)}")
     if any(t < 1 for t in threads):
         raise ConfigError("--threads takes positive thread counts")
-    progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
-                                                       file=sys.stderr, flush=True))
     if args.repeats < 1:
         raise ConfigError("--repeats takes a positive count")
+    progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
+                                                       file=sys.stderr, flush=True))
     results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats)
     if args.json:
         print(json.dumps(summary(results) if args.summary else results))
@@ -326,7 +326,7 @@ def main(argv=None) -> int:
                        help="comma list of small, medium, large (default all three; with --summary, medium)")
     bench.add_argument("--repeats", type=int, default=1,
                        help="measure everything R times in interleaved rounds and keep each row's fastest "
-                            "(a shared machine's noise spreads single runs by about +-10 %%)")
+                            "(on a shared machine single runs of one measurement spread by 10-50 %%)")
     bench.set_defaults(handler=cmd_bench)
 
     members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")

@@ -53,6 +53,13 @@ def test_unknown_case_and_bad_dp_are_clear_errors(capsys):
     assert "whole number" in capsys.readouterr().err
 
 
+def test_bad_bench_arguments_are_clear_errors_before_any_measurement(capsys):
+    assert main(["bench", "--cases", "dambreak9d"]) == 2
+    assert "unknown benchmark case 'dambreak9d'" in capsys.readouterr().err
+    assert main(["bench", "--repeats", "0"]) == 2
+    assert "--repeats takes a positive count" in capsys.readouterr().err
+
+
 def test_list_names_every_case(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
