@@ -154,11 +154,7 @@ class Simulation:
         if every and (self.step_count + 1) % every == 0:
             def run():
                 self._update_neighbours()
-                before = self.state.density.copy()
-                apply_shepard(self.state, self.cells, self.fluid_rates.constants)
-                # the Verlet history gets the same correction, so the two
-                # interleaved sequences stay together
-                self.state.density_previous *= self.state.density / before
+                apply_shepard(self.state, self.cells, self.fluid_rates.constants)   # and the Verlet history
             self._timed("fluid_forces", run)
 
     @property

@@ -45,6 +45,20 @@ def test_shepard_filter_smooths_noise_and_keeps_smooth_fields():
     assert np.max(np.abs(state.density[interior] / smooth[interior] - 1)) < 2e-3
 
 
+def test_shepard_filter_scales_the_verlet_history_by_the_same_factor():
+    """rho^{n-1} gets the correction rho^n got, so that the two interleaved
+    leapfrog sequences of the Verlet scheme are not pulled apart."""
+    case = still_tank()
+    state = case.state
+    state.density[:] *= 1 + 0.01 * np.random.default_rng(7).normal(size=state.count) * state.fluid
+    before = state.density.copy()
+    state.density_previous[:] = before * 1.002
+    cells = CellList.build(state.position, case.parameters.support_radius_m)
+    apply_shepard(state, cells, FluidRates(case.parameters).constants)
+    assert np.abs(state.density / before - 1).max() > 1e-3          # the filter did change densities
+    np.testing.assert_allclose(state.density_previous / state.density, 1.002, rtol=1e-12)
+
+
 def diffusion_rate_at_rest(kind):
     case = still_tank(density_diffusion=kind)
     cells = CellList.build(case.state.position, case.parameters.support_radius_m)

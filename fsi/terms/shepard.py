@@ -31,9 +31,19 @@ def shepard_filter(position, density, mass, kind, cell_start, order, cell_of, sh
         filtered[a] = mass_sum / volume_sum
 
 
+@njit(cache=True, parallel=True)
+def _take_filtered(density, density_previous, filtered):
+    """density <- filtered, and the Verlet history rho^{n-1} scaled by the
+    same factor, so that the two interleaved leapfrog sequences stay together
+    (in place: no copy of the old densities)."""
+    for a in prange(density.shape[0]):
+        density_previous[a] *= filtered[a] / density[a]
+        density[a] = filtered[a]
+
+
 def apply_shepard(state, cells, constants) -> None:
     filtered = np.empty_like(state.density)
     shepard_filter(state.position, state.density, state.mass, state.kind,
                    cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach,
                    constants.h, constants.alpha_d, constants.kernel_id, filtered)
-    state.density[:] = filtered
+    _take_filtered(state.density, state.density_previous, filtered)
