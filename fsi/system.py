@@ -137,11 +137,16 @@ class Simulation:
         return self.rates
 
     # -- pieces of the pipeline ---------------------------------------------
+    def neighbour_grid(self, state: ParticleState) -> CellList:
+        """The step's neighbour grid for `state`, built afresh (cells of the
+        support / cell_reach for this dimension)."""
+        return CellList.build(state.position, self.parameters.support_radius_m, state.kind,
+                              self.cell_reach[self.parameters.dim])
+
     def _update_neighbours(self, state: ParticleState | None = None) -> None:
         state = state if state is not None else self.state
         self.cells = None          # the old grid goes before the new one is built, not after
-        self.cells = CellList.build(state.position, self.parameters.support_radius_m, state.kind,
-                                    self.cell_reach[self.parameters.dim])
+        self.cells = self.neighbour_grid(state)
 
     def _reorder_if_due(self) -> None:
         """Sort particles by cell; only between steps, never inside one."""

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import gradient_factor
-from ..neighbors import CellList, row_range
+from ..neighbors import row_range
 from ..terms.eos import pressure as tait_pressure
 
 
@@ -59,9 +59,7 @@ def time_floor(simulation, passes: int) -> float:
     import time
 
     state, c = simulation.state, simulation.fluid_rates.constants
-    p = simulation.parameters
-    # the solver's own grid for these particles (cells of h in 3D, 2h in 2D)
-    cells = CellList.build(state.position, p.support_radius_m, state.kind, simulation.cell_reach[p.dim])
+    cells = simulation.neighbour_grid(state)          # the solver's own grid for these particles
     pressure = tait_pressure(state.density, c.rho0, c.tait_b, c.gamma)
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
