@@ -59,7 +59,8 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
 
 def _row(case, size, threads, rate):
     return {"case": case, "size": size, "threads": threads, "particles": 10, "particle_steps_per_s": rate,
-            "bytes_per_particle": 1.0, "fraction_of_floor": 0.5}
+            "peak_rss_bytes": 10.0, "bytes_per_particle": 1.0, "bytes_per_particle_above_baseline": 0.5,
+            "private_bytes_per_particle": 0.8, "fraction_of_floor": 0.5}
 
 
 def test_summary_takes_the_two_thread_runs_at_the_summary_size():

@@ -176,9 +176,7 @@ def best_of_repeats(measurements: list[dict]) -> list[dict]:
         row["slowest_particle_steps_per_s"] = min(m["particle_steps_per_s"] for m in repeats)
         for field in ("peak_rss_bytes", "bytes_per_particle", "bytes_per_particle_above_baseline",
                       "private_bytes_per_particle"):
-            values = [m[field] for m in repeats if m.get(field) is not None]
-            if values:
-                row[field] = max(values)
+            row[field] = max(m[field] for m in repeats)
         best.append(row)
     return best
 
@@ -197,10 +195,10 @@ def print_table(results: list[dict], file=None) -> None:
         one = baseline.get((r["case"], r["size"]))
         ratio = r["particle_steps_per_s"] / one if one else float("nan")
         print(f"{r['case']:<11}{r['size']:<7}{r['threads']:>4}{r['particles']:>10}{r['steps']:>6}"
-              f"{r['particle_steps_per_s']:>11.3e}{r.get('slowest_particle_steps_per_s', math.nan):>10.2e}"
+              f"{r['particle_steps_per_s']:>11.3e}{r['slowest_particle_steps_per_s']:>10.2e}"
               f"{ratio:>9.2f}{r['floor_particle_steps_per_s']:>10.2e}"
               f"{r['fraction_of_floor']:>7.2f}{r['bytes_per_particle']:>7.0f}"
-              f"{r['bytes_per_particle_above_baseline']:>8.0f}{r.get('private_bytes_per_particle', math.nan):>7.0f}  "
+              f"{r['bytes_per_particle_above_baseline']:>8.0f}{r['private_bytes_per_particle']:>7.0f}  "
               + " / ".join(f"{phases[p] * 1e3:.2f}" for p in PHASES), file=file)
 
 
@@ -213,7 +211,7 @@ def summary(results: list[dict]) -> dict:
         if r["case"] not in chosen or r["threads"] > chosen[r["case"]]["threads"]:
             chosen[r["case"]] = {"particles": r["particles"], "particle_steps_per_s": r["particle_steps_per_s"],
                                  "bytes_per_particle": r["bytes_per_particle"],
-                                 "private_bytes_per_particle": r.get("private_bytes_per_particle"),
+                                 "private_bytes_per_particle": r["private_bytes_per_particle"],
                                  "threads": r["threads"],
                                  "fraction_of_floor": r["fraction_of_floor"]}
     return chosen
