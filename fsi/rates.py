@@ -13,8 +13,9 @@ interact, except that a body particle also feels the boundary particles of
 walls and of other bodies through the same DBC terms (continuity, pressure,
 viscosity), as floating particles do in DualSPHysics: that keeps a body from
 passing through a wall or another body, and lets it rest on the floor. This
-part is kept apart in `contact_acceleration` (the wall feels no reaction; it
-does not move).
+part is a pass of its own over the awake body particles (`contact_rates`),
+kept apart in `contact_acceleration` (the wall feels no reaction; it does not
+move): out of the pair loop, whose every pair would otherwise test for it.
 """
 from __future__ import annotations
 
@@ -157,6 +158,9 @@ class FluidRates:
         self._rates: Rates | None = None
         self._all_awake = np.ones(1, dtype=np.bool_)
         self._gravity = np.asarray(self.constants.gravity, dtype=np.float64)
+        # None where a term is off: Numba compiles the pair loop without it (each 5-10 % of the loop)
+        self._laminar_nu = self.constants.laminar_nu if self.constants.laminar_nu > 0.0 else None
+        self._diffusion_id = self.constants.diffusion_id if self.constants.diffusion_id != diffusion.NONE else None
         self.shifting = parameters.shifting_coefficient > 0.0
         self._shifting_coefficient_h = parameters.shifting_coefficient * parameters.smoothing_length_m
         surface = parameters.shifting_free_surface_divergence
@@ -172,14 +176,19 @@ class FluidRates:
         fill_pressure(state.density, c.rho0, c.tait_b, c.gamma, r.pressure)
         awake = self._all_awake if body_awake is None or len(body_awake) == 0 else body_awake
         zero_rates(r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed, r.contact_acceleration)
-        for tasks, first in self._passes(cells, state.kind):
+        for tasks in self._passes(cells, state.kind):
             pair_rates(
                 state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake, r.pressure,
-                cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks, first,
+                cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
                 c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
-                c.alpha_visc_contact, c.laminar_nu,
-                c.tensile_inverse_w_dp, c.diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity,
-                r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed, r.contact_acceleration)
+                self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity,
+                r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
+        if len(r.contact_acceleration):
+            contact_rates(
+                awake_body_particles(state.kind, state.group, awake), state.position, state.velocity, state.density,
+                state.mass, state.kind, state.group, r.pressure, cells.cell_start, cells.order, cells.cell_of,
+                cells.shape, cells.reach, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
+                c.tensile_inverse_w_dp, c.rho0, c.gamma, c.c0, r.density_rate, r.signal_speed, r.contact_acceleration)
         finish_rates(state.kind, state.group, awake, state.density, cells.cell_of, cells.shape, cells.reach,
                      cells.fluid_count, c.rho0, c.c0, c.gamma, self._gravity, c.xsph_eps,
                      r.acceleration, r.xsph_velocity, r.signal_speed)
@@ -191,7 +200,7 @@ class FluidRates:
                 r.shifting_velocity, r.position_divergence)
         return r
 
-    def _passes(self, cells: CellList, kind: np.ndarray) -> list[tuple[np.ndarray, bool]]:
+    def _passes(self, cells: CellList, kind: np.ndarray) -> list[np.ndarray]:
         """The pair loop's tasks, rows (first, end, partner_from, partner_end)
         of positions in the cell order: particles first..end take their
         pairs with the later particles at partner_from..partner_end. The
@@ -207,7 +216,7 @@ class FluidRates:
         bounds = np.empty(chunks + 1, dtype=np.int64)
         fluid_balanced_bounds(cells.order, kind, bounds)
         inside = np.stack([bounds[:-1], bounds[1:], np.zeros(chunks, np.int64), bounds[1:]], axis=1)
-        passes = [(inside, True)]
+        passes = [inside]
         if chunks > 1:
             nx, ny = int(cells.shape[0]), int(cells.shape[1])
             span = cells.reach + nx * ((cells.reach if ny > 1 else 0) + ny * cells.reach)
@@ -219,9 +228,9 @@ class FluidRates:
             reach_end = cells.cell_start[np.minimum(cell_before + span + 1, last_cell)]
             crossing = np.stack([tails, ends, ends, reach_end], axis=1)
             if np.all(reach_end[:-1] <= tails[1:]):
-                passes.append((crossing, False))
+                passes.append(crossing)
             else:
-                passes.extend((crossing[i:i + 1], False) for i in range(len(crossing)))
+                passes.extend(crossing[i:i + 1] for i in range(len(crossing)))
         return passes
 
 
@@ -266,6 +275,14 @@ def is_awake_body(a, kind, group, body_awake):
     return kind[a] == BODY and (group[a] >= body_awake.shape[0] or body_awake[group[a]])
 
 
+def awake_body_particles(kind: np.ndarray, group: np.ndarray, body_awake: np.ndarray) -> np.ndarray:
+    """Indices of the particles of awake bodies (a group past body_awake's end counts as awake)."""
+    body = np.flatnonzero(kind == BODY)
+    groups = group[body]
+    past_end = groups >= len(body_awake)
+    return body[past_end | body_awake[np.where(past_end, 0, groups)]]
+
+
 @njit(cache=True, parallel=True)
 def zero_rates(acceleration, density_rate, xsph_sum, signal_speed, contact_acceleration):
     for i in prange(density_rate.shape[0]):
@@ -279,21 +296,35 @@ def zero_rates(acceleration, density_rate, xsph_sum, signal_speed, contact_accel
                 contact_acceleration[i, d] = 0.0
 
 
+@njit(cache=True, inline="always")
+def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_b, density_b, w_ab, alpha,
+                     tensile_inverse_w_dp, rho0, c0, gamma):
+    """The momentum equation's pair coefficient, symmetric in a and b: Eq. 5's
+    pressure term, Eq. 6's viscosity where the pair approaches (c_b only then),
+    and Monaghan's tensile term where it is on (tensile_a its R_a)."""
+    coefficient = pressure_coefficient(pressure_a, density_a, pressure_b, density_b)
+    if mu_ab < 0.0 and alpha > 0.0:
+        coefficient += monaghan_pi(mu_ab, sound_a, sound_speed(density_b, rho0, c0, gamma), density_a, density_b,
+                                   alpha)
+    if tensile_inverse_w_dp > 0.0:
+        coefficient += tensile_term(tensile_a, artificial_pressure(pressure_b, density_b), w_ab * tensile_inverse_w_dp)
+    return coefficient
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind, group, body_awake, pressure,
-               cell_start, order, cell_of, shape, reach, fluid_count, tasks, first_pass,
-               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, alpha_visc_contact, laminar_nu,
+               cell_start, order, cell_of, shape, reach, fluid_count, tasks,
+               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity,
-               acceleration, density_rate, xsph_sum, signal_speed, contact_acceleration):
-    """Adds each pair of one pass of tasks (FluidRates._passes) once, into
-    both particles' rows: a task's particles take their neighbours later in
-    the cell order (the later half of their cells) within the task's partner
-    range. Contact, in the first pass, is each awake body particle's own,
-    over all its cells (the wall feels no reaction)."""
+               acceleration, density_rate, xsph_sum, signal_speed):
+    """Adds each pair with fluid in it of one pass of tasks
+    (FluidRates._passes) once, into both particles' rows: a task's particles
+    take their neighbours later in the cell order (the later half of their
+    cells) within the task's partner range. laminar_nu and diffusion_id are
+    None where the term is off."""
     support2 = support * support
     inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
-    keep_contact = contact_acceleration.shape[0] > 0      # a case without bodies keeps none
     reach_y = reach if shape[1] > 1 else 0                 # a 2D grid is one cell deep in y
     for t in prange(tasks.shape[0]):
         partner_from = tasks[t, 2]
@@ -303,7 +334,6 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
             if not interacts(a, kind, group, body_awake, fluid_count, shape, cell_of, reach):
                 continue
             fluid_a = kind[a] == FLUID
-            body_a = is_awake_body(a, kind, group, body_awake) and first_pass
             xa = position[a, 0]
             ya = position[a, 1]
             za = position[a, 2]
@@ -315,7 +345,6 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
             m_a = float(mass[a])
             p_a = pressure[a]
             c_a = sound_speed(rho_a, rho0, c0, gamma)
-            group_a = group[a]
             tensile_a = artificial_pressure(p_a, rho_a) if tensile_on else 0.0
             ax = 0.0
             ay = 0.0
@@ -324,79 +353,49 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
             sx = 0.0
             sy = 0.0
             sz = 0.0
-            cx = 0.0
-            cy = 0.0
-            cz = 0.0
             mu_max = 0.0
-            for dz in range(-reach, reach + 1):
-                for dy in range(-reach_y, reach_y + 1):
-                    earlier_row = dz < 0 or (dz == 0 and dy < 0)
-                    if earlier_row and not body_a:       # its pairs are the earlier particle's
-                        continue
+            for dz in range(0, reach + 1):                    # the rows from its own on: the later half
+                for dy in range(-reach_y if dz > 0 else 0, reach_y + 1):
                     start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
-                    for k in range(start, end):
+                    # its own pairs only: with later particles, in the task's partner range
+                    for k in range(max(start, ka + 1, partner_from), min(end, partner_end)):
                         b = order[k]
                         # the distance first: most candidates of the cells are beyond the support
                         rx = xa - position[b, 0]
                         ry = ya - position[b, 1]
                         rz = za - position[b, 2]
                         r2 = rx * rx + ry * ry + rz * rz
-                        if r2 >= support2 or r2 < 1e-24:      # outside the support, or a itself
+                        if r2 >= support2 or r2 < 1e-24:      # outside the support, or on top of a
                             continue
                         fluid_b = kind[b] == FLUID
-                        # a body particle against a wall or another body: DBC contact, the body's alone
-                        contact = False
                         if not (fluid_a or fluid_b):
-                            if not body_a or (kind[b] == BODY and group[b] == group_a):
-                                continue
-                            contact = True
-                        elif k <= ka or k < partner_from or k >= partner_end:
-                            continue                     # the earlier particle's pair, or another task's
+                            continue                          # boundary pairs do not interact
                         r = math.sqrt(r2)
                         w_ab, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
                         gx = factor * rx
                         gy = factor * ry
                         gz = factor * rz
-                        if contact and kind[b] == FIXED:
-                            # a fixed wall's own velocity, zero: under free-slip mDBC its `velocity`
-                            # is the fluid's mirrored (fsi.terms.mdbc), which only fluid pairs are to see
-                            vx = vxa
-                            vy = vya
-                            vz = vza
-                        else:
-                            vx = vxa - velocity[b, 0]
-                            vy = vya - velocity[b, 1]
-                            vz = vza - velocity[b, 2]
+                        vx = vxa - velocity[b, 0]
+                        vy = vya - velocity[b, 1]
+                        vz = vza - velocity[b, 2]
                         m_b = float(mass[b])
                         rho_b = float(density[b])
                         v_dot_g = vx * gx + vy * gy + vz * gz      # the same from b's side: v_ba . grad_b W_ba
-                        # Eq. 6 (viscosity) and Eq. 5 (momentum): a coefficient symmetric in a and b
                         mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
-                        coefficient = pressure_coefficient(p_a, rho_a, pressure[b], rho_b)
-                        alpha = alpha_visc if fluid_a and fluid_b else (alpha_visc_contact if contact else alpha_visc_wall)
-                        if mu_ab < 0.0 and alpha > 0.0:        # only approaching pairs are damped: c_b only then
-                            coefficient += monaghan_pi(mu_ab, c_a, sound_speed(rho_b, rho0, c0, gamma),
-                                                       rho_a, rho_b, alpha)
-                        if tensile_on:
-                            coefficient += tensile_term(tensile_a, artificial_pressure(pressure[b], rho_b),
-                                                        w_ab * tensile_inverse_w_dp)
                         mu_max = max(mu_max, abs(mu_ab))
-                        # Eq. 7 (continuity)
-                        drho += continuity_contribution(m_b, v_dot_g)
-                        if contact:
-                            cx -= m_b * coefficient * gx
-                            cy -= m_b * coefficient * gy
-                            cz -= m_b * coefficient * gz
-                            continue
-                        # b's sums: grad_b W_ba = -g, v_ba = -v
-                        bx = m_a * coefficient * gx
-                        by = m_a * coefficient * gy
-                        bz = m_a * coefficient * gz
+                        coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a, pressure[b], rho_b, w_ab,
+                                                       alpha_visc if fluid_a and fluid_b else alpha_visc_wall,
+                                                       tensile_inverse_w_dp, rho0, c0, gamma)
+                        # Eq. 5 and Eq. 7 (continuity); b's sums: grad_b W_ba = -g, v_ba = -v
                         ax -= m_b * coefficient * gx
                         ay -= m_b * coefficient * gy
                         az -= m_b * coefficient * gz
+                        bx = m_a * coefficient * gx
+                        by = m_a * coefficient * gy
+                        bz = m_a * coefficient * gz
+                        drho += continuity_contribution(m_b, v_dot_g)
                         drho_b = continuity_contribution(m_a, v_dot_g)
-                        if laminar_nu > 0.0:
+                        if laminar_nu is not None:
                             # Lo & Shao (2002) laminar viscosity, fluid-fluid and fluid-wall
                             lam = laminar_factor(laminar_nu, rx * gx + ry * gy + rz * gz, rho_a, rho_b, r2, eta2)
                             ax += m_b * lam * vx
@@ -414,7 +413,7 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                             xsph_sum[b, 0] += m_a * weight * vx
                             xsph_sum[b, 1] += m_a * weight * vy
                             xsph_sum[b, 2] += m_a * weight * vz
-                            if diffusion_id != diffusion.NONE:
+                            if diffusion_id is not None:
                                 g_dot_r = gravity[0] * rx + gravity[1] * ry + gravity[2] * rz
                                 r_dot_g = rx * gx + ry * gy + rz * gz
                                 psi = diffusion.density_difference(diffusion_id, rho_a, rho_b, g_dot_r,
@@ -437,10 +436,79 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
             xsph_sum[a, 1] += sy
             xsph_sum[a, 2] += sz
             signal_speed[a] = max(signal_speed[a], mu_max)
-            if keep_contact and body_a:
-                contact_acceleration[a, 0] = cx
-                contact_acceleration[a, 1] = cy
-                contact_acceleration[a, 2] = cz
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def contact_rates(awake_body_particles, position, velocity, density, mass, kind, group, pressure,
+                  cell_start, order, cell_of, shape, reach, h, support, alpha_d, kernel_id, eta2, alpha_contact,
+                  tensile_inverse_w_dp, rho0, gamma, c0, density_rate, signal_speed, contact_acceleration):
+    """DBC contact of awake body particles with the walls and the other
+    bodies, each body particle's own sum over all its cells (the wall feels
+    no reaction; it does not move): the continuity, pressure and viscosity
+    terms of the fluid pairs, as floating particles feel the walls in
+    DualSPHysics. Sets contact_acceleration and adds to density_rate and
+    signal_speed after the fluid pairs."""
+    support2 = support * support
+    inverse_h = 1.0 / h
+    reach_y = reach if shape[1] > 1 else 0
+    for i in prange(awake_body_particles.shape[0]):
+        a = awake_body_particles[i]
+        xa = position[a, 0]
+        ya = position[a, 1]
+        za = position[a, 2]
+        vxa = float(velocity[a, 0])
+        vya = float(velocity[a, 1])
+        vza = float(velocity[a, 2])
+        rho_a = float(density[a])
+        p_a = pressure[a]
+        c_a = sound_speed(rho_a, rho0, c0, gamma)
+        tensile_a = artificial_pressure(p_a, rho_a) if tensile_inverse_w_dp > 0.0 else 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        drho = 0.0
+        mu_max = 0.0
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach_y, reach_y + 1):
+                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+                for k in range(start, end):
+                    b = order[k]
+                    if kind[b] == FLUID or (kind[b] == BODY and group[b] == group[a]):
+                        continue                      # the fluid's pairs are pair_rates'; its own body none
+                    rx = xa - position[b, 0]
+                    ry = ya - position[b, 1]
+                    rz = za - position[b, 2]
+                    r2 = rx * rx + ry * ry + rz * rz
+                    if r2 >= support2 or r2 < 1e-24:
+                        continue
+                    w_ab, factor = kernel_and_gradient(math.sqrt(r2), inverse_h, alpha_d, kernel_id)
+                    gx = factor * rx
+                    gy = factor * ry
+                    gz = factor * rz
+                    vx = vxa
+                    vy = vya
+                    vz = vza
+                    if kind[b] != FIXED:
+                        # a fixed wall's own velocity is zero: under free-slip mDBC its `velocity`
+                        # is the fluid's mirrored (fsi.terms.mdbc), which only fluid pairs are to see
+                        vx -= velocity[b, 0]
+                        vy -= velocity[b, 1]
+                        vz -= velocity[b, 2]
+                    m_b = float(mass[b])
+                    rho_b = float(density[b])
+                    mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
+                    mu_max = max(mu_max, abs(mu_ab))
+                    coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a, pressure[b], rho_b, w_ab,
+                                                   alpha_contact, tensile_inverse_w_dp, rho0, c0, gamma)
+                    drho += continuity_contribution(m_b, vx * gx + vy * gy + vz * gz)
+                    cx -= m_b * coefficient * gx
+                    cy -= m_b * coefficient * gy
+                    cz -= m_b * coefficient * gz
+        contact_acceleration[a, 0] = cx
+        contact_acceleration[a, 1] = cy
+        contact_acceleration[a, 2] = cz
+        density_rate[a] += drho
+        signal_speed[a] = max(signal_speed[a], mu_max)
 
 
 @njit(cache=True, parallel=True)

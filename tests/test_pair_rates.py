@@ -124,8 +124,8 @@ def test_pairs_crossing_between_long_runs_go_in_one_parallel_pass_that_writes_di
     cells = CellList.build(state.position, p.support_radius_m, state.kind)
     four = FluidRates(p, work_chunks=4)
     passes = four._passes(cells, state.kind)
-    assert [len(tasks) for tasks, _ in passes] == [4, 3]       # the runs, then their three crossings at once
-    for tasks, _ in passes:
+    assert [len(tasks) for tasks in passes] == [4, 3]       # the runs, then their three crossings at once
+    for tasks in passes:
         written = sorted((first, max(end, partner_end)) for first, end, _, partner_end in tasks)
         assert all(earlier[1] <= later[0] for earlier, later in zip(written, written[1:]))
     split = four(state, cells)
