@@ -156,11 +156,13 @@ class FluidRates:
         self.work_chunks = work_chunks
         self.constants = PairConstants.from_parameters(parameters)
         self._rates: Rates | None = None
+        self._tasks: np.ndarray | None = None      # the pair loop's work, rows of _passes
         self._all_awake = np.ones(1, dtype=np.bool_)
         self._gravity = np.asarray(self.constants.gravity, dtype=np.float64)
         # None where a term is off: Numba compiles the pair loop without it (each 5-10 % of the loop)
         self._laminar_nu = self.constants.laminar_nu if self.constants.laminar_nu > 0.0 else None
         self._diffusion_id = self.constants.diffusion_id if self.constants.diffusion_id != diffusion.NONE else None
+        self._y_axis = 1 if parameters.dim == 3 else None
         self.shifting = parameters.shifting_coefficient > 0.0
         self._shifting_coefficient_h = parameters.shifting_coefficient * parameters.smoothing_length_m
         surface = parameters.shifting_free_surface_divergence
@@ -181,8 +183,8 @@ class FluidRates:
                 state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake, r.pressure,
                 cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
                 c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
-                self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity,
-                r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
+                self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
+                c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
         if len(r.contact_acceleration):
             contact_rates(
                 awake_body_particles(state.kind, state.group, awake), state.position, state.velocity, state.density,
@@ -211,27 +213,47 @@ class FluidRates:
         cell `span` after its last particle's. No two tasks of a pass write
         one particle's row; where a run is too short for that, the crossing
         pairs go one task at a time."""
-        n = len(cells.order)
-        chunks = max(1, min(self.work_chunks or numba.get_num_threads(), n))
-        bounds = np.empty(chunks + 1, dtype=np.int64)
-        fluid_balanced_bounds(cells.order, kind, bounds)
-        inside = np.stack([bounds[:-1], bounds[1:], np.zeros(chunks, np.int64), bounds[1:]], axis=1)
-        passes = [inside]
-        if chunks > 1:
-            nx, ny = int(cells.shape[0]), int(cells.shape[1])
-            span = cells.reach + nx * ((cells.reach if ny > 1 else 0) + ny * cells.reach)
-            last_cell = len(cells.cell_start) - 1
-            ends = bounds[1:-1]
-            cell_after = cells.cell_of[cells.order[ends]].astype(np.int64)
-            cell_before = cells.cell_of[cells.order[ends - 1]].astype(np.int64)
-            tails = np.maximum(cells.cell_start[np.maximum(cell_after - span, 0)], bounds[:-2])
-            reach_end = cells.cell_start[np.minimum(cell_before + span + 1, last_cell)]
-            crossing = np.stack([tails, ends, ends, reach_end], axis=1)
-            if np.all(reach_end[:-1] <= tails[1:]):
-                passes.append(crossing)
-            else:
-                passes.extend(crossing[i:i + 1] for i in range(len(crossing)))
-        return passes
+        chunks = max(1, min(self.work_chunks or numba.get_num_threads(), len(cells.order)))
+        if self._tasks is None or len(self._tasks) != 2 * chunks - 1:
+            self._tasks = np.empty((2 * chunks - 1, 4), dtype=np.int64)
+        inside, crossing = self._tasks[:chunks], self._tasks[chunks:]
+        disjoint = fill_tasks(cells.order, kind, cells.cell_start, cells.cell_of, cells.shape, cells.reach,
+                              inside, crossing)
+        if chunks == 1:
+            return [inside]
+        if disjoint:
+            return [inside, crossing]
+        return [inside] + [crossing[i:i + 1] for i in range(len(crossing))]
+
+
+@njit(cache=True)
+def fill_tasks(order, kind, cell_start, cell_of, shape, reach, inside, crossing):
+    """FluidRates._passes' two passes of tasks (chunks and chunks - 1 rows of
+    first, end, partner_from, partner_end); returns whether the crossing
+    tasks write disjoint rows, so that they can run at once."""
+    chunks = inside.shape[0]
+    bounds = np.empty(chunks + 1, dtype=np.int64)
+    fluid_balanced_bounds(order, kind, bounds)
+    for t in range(chunks):
+        inside[t, 0] = bounds[t]
+        inside[t, 1] = bounds[t + 1]
+        inside[t, 2] = 0
+        inside[t, 3] = bounds[t + 1]
+    # the later neighbours of a particle lie before the cell `span` after its own
+    span = reach + shape[0] * ((reach if shape[1] > 1 else 0) + shape[1] * reach)
+    last_cell = cell_start.shape[0] - 1
+    disjoint = True
+    for t in range(chunks - 1):
+        end = bounds[t + 1]
+        cell_after = np.int64(cell_of[order[end]])
+        cell_before = np.int64(cell_of[order[end - 1]])
+        crossing[t, 0] = max(cell_start[max(cell_after - span, 0)], bounds[t])      # the run's tail
+        crossing[t, 1] = end
+        crossing[t, 2] = end
+        crossing[t, 3] = cell_start[min(cell_before + span + 1, last_cell)]
+        if t > 0 and crossing[t - 1, 3] > crossing[t, 0]:
+            disjoint = False
+    return disjoint
 
 
 @njit(cache=True)
@@ -315,13 +337,15 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 def pair_rates(position, velocity, density, mass, kind, group, body_awake, pressure,
                cell_start, order, cell_of, shape, reach, fluid_count, tasks,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
-               tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity,
+               tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
                acceleration, density_rate, xsph_sum, signal_speed):
     """Adds each pair with fluid in it of one pass of tasks
     (FluidRates._passes) once, into both particles' rows: a task's particles
     take their neighbours later in the cell order (the later half of their
     cells) within the task's partner range. laminar_nu and diffusion_id are
-    None where the term is off."""
+    None where the term is off; y_axis is None in a 2D run, whose particles
+    all lie at y = 0 with no y velocity, and the loop is compiled without
+    the y components (12-14 % of a 2D loop)."""
     support2 = support * support
     inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
@@ -362,7 +386,7 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                         b = order[k]
                         # the distance first: most candidates of the cells are beyond the support
                         rx = xa - position[b, 0]
-                        ry = ya - position[b, 1]
+                        ry = ya - position[b, 1] if y_axis is not None else 0.0
                         rz = za - position[b, 2]
                         r2 = rx * rx + ry * ry + rz * rz
                         if r2 >= support2 or r2 < 1e-24:      # outside the support, or on top of a
@@ -376,7 +400,7 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                         gy = factor * ry
                         gz = factor * rz
                         vx = vxa - velocity[b, 0]
-                        vy = vya - velocity[b, 1]
+                        vy = vya - velocity[b, 1] if y_axis is not None else 0.0
                         vz = vza - velocity[b, 2]
                         m_b = float(mass[b])
                         rho_b = float(density[b])
@@ -411,7 +435,8 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                             sy -= m_b * weight * vy
                             sz -= m_b * weight * vz
                             xsph_sum[b, 0] += m_a * weight * vx
-                            xsph_sum[b, 1] += m_a * weight * vy
+                            if y_axis is not None:
+                                xsph_sum[b, 1] += m_a * weight * vy
                             xsph_sum[b, 2] += m_a * weight * vz
                             if diffusion_id is not None:
                                 g_dot_r = gravity[0] * rx + gravity[1] * ry + gravity[2] * rz
@@ -424,7 +449,8 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                                 drho_b += diffusion.diffusion_contribution(delta_h_c0, psi_b, r_dot_g, r2, eta2,
                                                                            m_a, rho_a)
                         acceleration[b, 0] += bx
-                        acceleration[b, 1] += by
+                        if y_axis is not None:
+                            acceleration[b, 1] += by
                         acceleration[b, 2] += bz
                         density_rate[b] += drho_b
                         signal_speed[b] = max(signal_speed[b], abs(mu_ab))
