@@ -23,7 +23,7 @@ from .rotation import IDENTITY, normalised
 
 def _vector(value, name: str, size: int = 3) -> np.ndarray:
     array = np.array(value, dtype=float).reshape(-1)
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
+    if array.shape != (size,) or not np.isfinite(array).all():
         raise ConfigError(f"{name} must be {size} finite numbers, got {value!r}")
     array.setflags(write=False)
     return array

@@ -61,28 +61,54 @@ def place_rigid_group(state: ParticleState, members: np.ndarray, reference_at_st
 
 def fluid_wrenches(state: ParticleState, acceleration: np.ndarray, centres_of_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 14 for every body at once, from per-unit-mass particle forces: (forces (B, 3) N, torques (B, 3) N m),
-    world frame, about each body's centre of mass; per metre of depth in 2D."""
-    count = len(centres_of_mass)
-    on_body = state.kind == ParticleKind.BODY_BOUNDARY
-    body_of = state.group[on_body]
-    force = state.forces(acceleration, on_body)
-    torque = np.cross(state.position[on_body] - centres_of_mass[body_of], force)
-    forces = np.stack([np.bincount(body_of, force[:, d], minlength=count) for d in range(3)], axis=1)
-    torques = np.stack([np.bincount(body_of, torque[:, d], minlength=count) for d in range(3)], axis=1)
+    world frame, about each body's centre of mass; per metre of depth in 2D. Mass times acceleration
+    in double (both are stored in single, and many particles are summed)."""
+    forces = np.zeros((len(centres_of_mass), 3))
+    torques = np.zeros((len(centres_of_mass), 3))
+    _sum_wrenches(state.kind, state.group, state.mass, state.position, acceleration,
+                  np.ascontiguousarray(centres_of_mass, dtype=np.float64), forces, torques)
     return forces, torques
+
+
+@njit(cache=True)
+def _sum_wrenches(kind, group, mass, position, acceleration, centres, forces, torques):
+    """One pass over the particles (a mask per body would be B passes)."""
+    for a in range(kind.shape[0]):
+        if kind[a] != BODY:
+            continue
+        body = group[a]
+        m = float(mass[a])
+        fx = m * acceleration[a, 0]
+        fy = m * acceleration[a, 1]
+        fz = m * acceleration[a, 2]
+        rx = position[a, 0] - centres[body, 0]
+        ry = position[a, 1] - centres[body, 1]
+        rz = position[a, 2] - centres[body, 2]
+        forces[body, 0] += fx
+        forces[body, 1] += fy
+        forces[body, 2] += fz
+        torques[body, 0] += ry * fz - rz * fy
+        torques[body, 1] += rz * fx - rx * fz
+        torques[body, 2] += rx * fy - ry * fx
 
 
 BODY = int(ParticleKind.BODY_BOUNDARY)
 
 
 @njit(cache=True)
-def _bodies_near_fluid(kind, group, cell_of, fluid_count, shape, reach, awake, near):
-    """near[g] = True for each asleep body g with a particle in a cell next to fluid."""
+def _bodies_near_fluid(kind, group, position, cell_of, fluid_count, shape, reach, awake, near, lower, upper):
+    """near[g] = True for each asleep body g with a particle in a cell next to
+    fluid; lower and upper (B, 3): each body's particles' bounding box (left
+    as +inf / -inf for a body without particles)."""
     for a in range(kind.shape[0]):
-        if kind[a] != BODY or awake[group[a]] or near[group[a]]:
+        if kind[a] != BODY:
             continue
-        if near_fluid(fluid_count, shape, cell_of[a], reach):
-            near[group[a]] = True
+        g = group[a]
+        for d in range(3):
+            lower[g, d] = min(lower[g, d], position[a, d])
+            upper[g, d] = max(upper[g, d], position[a, d])
+        if not (awake[g] or near[g]) and near_fluid(fluid_count, shape, cell_of[a], reach):
+            near[g] = True
 
 
 class BodyCoupling:
@@ -199,19 +225,14 @@ class BodyCoupling:
         if self.awake.all():
             return []
         near = np.zeros(self.body_count, dtype=bool)
-        _bodies_near_fluid(state.kind, state.group, cells.cell_of, cells.fluid_count, cells.shape, cells.reach,
-                           self.awake, near)
-        members = self._group_members(state)
-        boxes = []
-        for i in range(self.body_count):
-            position = state.position[members.get((BODY, i), np.zeros(0, dtype=np.int64))]
-            boxes.append((position.min(axis=0), position.max(axis=0)) if len(position) else None)
+        lower = np.full((self.body_count, 3), np.inf)
+        upper = np.full((self.body_count, 3), -np.inf)
+        _bodies_near_fluid(state.kind, state.group, state.position, cells.cell_of, cells.fluid_count, cells.shape,
+                           cells.reach, self.awake, near, lower, upper)
+        # or an awake body within the support (bounding boxes)
         for i in np.flatnonzero(~self.awake & ~near):
-            if boxes[i] is None:
-                continue
             for j in np.flatnonzero(self.awake):
-                if boxes[j] is not None and np.all(boxes[j][0] <= boxes[i][1] + support_m) \
-                        and np.all(boxes[i][0] <= boxes[j][1] + support_m):
+                if np.all(lower[j] <= upper[i] + support_m) and np.all(lower[i] <= upper[j] + support_m):
                     near[i] = True
                     break
         woken = np.flatnonzero(near & ~self.awake)
