@@ -235,3 +235,23 @@ def test_builtin_says_it_fills_the_hollow_of_a_concave_piece():
     adapter, cube_z = cube_dropped_into("builtin", u_profile_body())
     assert adapter.collision_shapes["u"].startswith("convex hull of a concave mesh")
     assert cube_z == pytest.approx(0.22, abs=0.005)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_state_read_follows_every_change_of_the_body(backend):
+    """A backend may keep the state it read (fsi.coupling reads it several
+    times a step), but never past a set_state, a wrench or a step."""
+    adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
+    adapter.add_body(box_body("box", (0.2, 0.2, 0.2), (0.0, 0.0, 1.0), mass=2.0))
+    first = adapter.state(0)
+    assert adapter.state(0).position_m.tolist() == first.position_m.tolist()
+    adapter.set_state(0, BodyState([1.0, 0.0, 1.0], linear_velocity_m_s=[0.5, 0.0, 0.0]))
+    moved = adapter.state(0)
+    np.testing.assert_allclose(moved.position_m, [1.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(moved.linear_velocity_m_s, [0.5, 0.0, 0.0], atol=1e-12)
+    adapter.apply_wrench(0, Wrench(np.array([4.0, 0.0, 0.0]), np.zeros(3)))
+    adapter.step(0.01)
+    stepped = adapter.state(0)
+    # 0.01 s at 0.5 m/s plus the push of F / m = 2 m/s^2
+    assert stepped.position_m[0] > 1.0 + 0.5 * 0.01
+    assert stepped.linear_velocity_m_s[0] == pytest.approx(0.5 + 2.0 * 0.01, rel=1e-6)

@@ -146,3 +146,20 @@ def test_a_backend_without_set_held_is_made_to_hold_the_body():
     state = simulation.coupling.body_states()[0]
     np.testing.assert_array_equal(state.position_m, simulation.coupling.specs[0].initial_state.position_m)
     np.testing.assert_array_equal(state.linear_velocity_m_s, 0.0)
+
+
+def test_an_awake_body_within_the_support_wakes_an_asleep_one_and_only_that_one():
+    """Dry boxes far from the water: an awake one sliding on the floor next to
+    an asleep one (a gap under the kernel support) wakes it; a third, asleep
+    further off, stays asleep."""
+    p = SPHParameters(dim=2, particle_spacing_m=DP, sound_speed_m_s=dam_break_sound_speed(0.1))
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.1, 0, 0.1)).add_tank((0, 0, 0), (2.0, 0, 0.5))
+    z = 0.05 + 0.5 * DP
+    gap = 0.5 * p.support_radius_m
+    builder.add_body("awake", box_prism(0.1, 0.1, (1.0, 0.0, z)), density_kg_m3=800.0)
+    builder.add_body("near", box_prism(0.1, 0.1, (1.1 + gap, 0.0, z)), density_kg_m3=800.0, asleep_until_wet=True)
+    builder.add_body("far", box_prism(0.1, 0.1, (1.6, 0.0, z)), density_kg_m3=800.0, asleep_until_wet=True)
+    simulation = Simulation(builder.build("three boxes"))
+    simulation.step()
+    assert simulation.coupling.awake.tolist() == [True, True, False]
+    assert simulation.coupling.woken_at_s[1] == 0.0 and math.isnan(simulation.coupling.woken_at_s[2])
