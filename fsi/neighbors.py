@@ -18,7 +18,7 @@ from numba import njit, prange
 
 
 #: particle and cell indices are 32-bit (4 B per particle less for each of
-#: `order` and `cell_of` than 64-bit ones)
+#: `order` and `cell_of` than 64-bit ones, and 4 B per cell for `cell_start`)
 INDEX_LIMIT = np.iinfo(np.int32).max
 
 
@@ -30,7 +30,7 @@ class CellList:
     cell_size   m
     reach       cells searched on each side of a particle's own (cell_size x reach >= support)
     shape       (3,) int, cells per axis
-    cell_start  (ncells + 1,) int64, particles of cell c are order[cell_start[c]:cell_start[c+1]]
+    cell_start  (ncells + 1,) int32, particles of cell c are order[cell_start[c]:cell_start[c+1]]
     order       (N,) int32, particle indices sorted by cell
     cell_of     (N,) int32, linear cell index of each particle
     fluid_count (ncells,) int32, fluid particles per cell (every particle
@@ -66,7 +66,7 @@ class CellList:
         n = len(position)
         cell_of = storage.take("cell_of", n, np.int32)
         order = storage.take("order", n, np.int32)
-        cell_start = storage.take("cell_start", ncells + 1, np.int64)
+        cell_start = storage.take("cell_start", ncells + 1, np.int32)
         fluid_count = storage.take("fluid_count", ncells, np.int32)
         _assign_cells(position, lower, cell_size, shape, cell_of)
         # no kinds: every particle counts as fluid

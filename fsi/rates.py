@@ -32,7 +32,7 @@ from .neighbors import CellList, near_fluid, row_range
 from .particles import ParticleKind, ParticleState
 from .terms import diffusion
 from .terms.continuity import continuity_contribution
-from .terms.eos import fill_pressure, sound_speed
+from .terms.eos import sound_speed, tait_pressure
 from .terms.laminar import laminar_factor
 from .terms.momentum import pressure_coefficient
 from .terms.shifting import FREE_SURFACE_DIVERGENCE, fill_shifting_velocity
@@ -102,7 +102,6 @@ class Rates:
                         them (Eq. 12)
     density_rate        (N,)   float32 kg/m^3/s (continuity + diffusion)
     xsph_velocity       (N, 3) float32 m/s, the XSPH correction eps sum(...) of Eq. 9
-    pressure            (N,)   float32 Pa
     signal_speed        (N,)   float32 m/s, c_a + max_b |mu_ab| for the Courant and
                         viscous time-step condition (0 for a dry wall particle,
                         which interacts with nothing); one array, not the sound
@@ -130,7 +129,6 @@ class Rates:
     acceleration: np.ndarray
     density_rate: np.ndarray
     xsph_velocity: np.ndarray
-    pressure: np.ndarray
     signal_speed: np.ndarray
     contact_acceleration: np.ndarray
     shifting_velocity: np.ndarray
@@ -142,7 +140,7 @@ class Rates:
         shifting False: no shifting velocities or divergences (16 B)."""
         single = np.float32
         return cls(np.zeros((n, 3), single), np.zeros(n, single), np.zeros((n, 3), single), np.zeros(n, single),
-                   np.zeros(n, single), np.zeros((n if bodies else 0, 3), single),
+                   np.zeros((n if bodies else 0, 3), single),
                    np.zeros((n if shifting else 0, 3), single), np.zeros(n if shifting else 0, single))
 
 
@@ -175,12 +173,11 @@ class FluidRates:
             self._rates = Rates.empty(n, bodies=bool(np.any(state.kind == BODY)), shifting=self.shifting)
         r = self._rates
         c = self.constants
-        fill_pressure(state.density, c.rho0, c.tait_b, c.gamma, r.pressure)
         awake = self._all_awake if body_awake is None or len(body_awake) == 0 else body_awake
         zero_rates(r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed, r.contact_acceleration)
         for tasks in self._passes(cells, state.kind):
             pair_rates(
-                state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake, r.pressure,
+                state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake,
                 cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
                 c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
                 self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
@@ -188,9 +185,9 @@ class FluidRates:
         if len(r.contact_acceleration):
             contact_rates(
                 awake_body_particles(state.kind, state.group, awake), state.position, state.velocity, state.density,
-                state.mass, state.kind, state.group, r.pressure, cells.cell_start, cells.order, cells.cell_of,
+                state.mass, state.kind, state.group, cells.cell_start, cells.order, cells.cell_of,
                 cells.shape, cells.reach, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
-                c.tensile_inverse_w_dp, c.rho0, c.gamma, c.c0, r.density_rate, r.signal_speed, r.contact_acceleration)
+                c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate, r.signal_speed, r.contact_acceleration)
         finish_rates(state.kind, state.group, awake, state.density, cells.cell_of, cells.shape, cells.reach,
                      cells.fluid_count, c.rho0, c.c0, c.gamma, self._gravity, c.xsph_eps,
                      r.acceleration, r.xsph_velocity, r.signal_speed)
@@ -334,7 +331,7 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(position, velocity, density, mass, kind, group, body_awake, pressure,
+def pair_rates(position, velocity, density, mass, kind, group, body_awake,
                cell_start, order, cell_of, shape, reach, fluid_count, tasks,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
@@ -367,7 +364,7 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
             vza = float(velocity[a, 2])
             rho_a = float(density[a])
             m_a = float(mass[a])
-            p_a = pressure[a]
+            p_a = tait_pressure(rho_a, rho0, tait_b, gamma)      # Eq. 8, from the density: no array kept
             c_a = sound_speed(rho_a, rho0, c0, gamma)
             tensile_a = artificial_pressure(p_a, rho_a) if tensile_on else 0.0
             ax = 0.0
@@ -407,7 +404,8 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
                         v_dot_g = vx * gx + vy * gy + vz * gz      # the same from b's side: v_ba . grad_b W_ba
                         mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
                         mu_max = max(mu_max, abs(mu_ab))
-                        coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a, pressure[b], rho_b, w_ab,
+                        coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
+                                                       tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
                                                        alpha_visc if fluid_a and fluid_b else alpha_visc_wall,
                                                        tensile_inverse_w_dp, rho0, c0, gamma)
                         # Eq. 5 and Eq. 7 (continuity); b's sums: grad_b W_ba = -g, v_ba = -v
@@ -465,9 +463,9 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake, press
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def contact_rates(awake_body_particles, position, velocity, density, mass, kind, group, pressure,
+def contact_rates(awake_body_particles, position, velocity, density, mass, kind, group,
                   cell_start, order, cell_of, shape, reach, h, support, alpha_d, kernel_id, eta2, alpha_contact,
-                  tensile_inverse_w_dp, rho0, gamma, c0, density_rate, signal_speed, contact_acceleration):
+                  tensile_inverse_w_dp, rho0, tait_b, gamma, c0, density_rate, signal_speed, contact_acceleration):
     """DBC contact of awake body particles with the walls and the other
     bodies, each body particle's own sum over all its cells (the wall feels
     no reaction; it does not move): the continuity, pressure and viscosity
@@ -486,7 +484,7 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
         vya = float(velocity[a, 1])
         vza = float(velocity[a, 2])
         rho_a = float(density[a])
-        p_a = pressure[a]
+        p_a = tait_pressure(rho_a, rho0, tait_b, gamma)
         c_a = sound_speed(rho_a, rho0, c0, gamma)
         tensile_a = artificial_pressure(p_a, rho_a) if tensile_inverse_w_dp > 0.0 else 0.0
         cx = 0.0
@@ -524,7 +522,8 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
                     rho_b = float(density[b])
                     mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
                     mu_max = max(mu_max, abs(mu_ab))
-                    coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a, pressure[b], rho_b, w_ab,
+                    coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
+                                                   tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
                                                    alpha_contact, tensile_inverse_w_dp, rho0, c0, gamma)
                     drho += continuity_contribution(m_b, vx * gx + vy * gy + vz * gz)
                     cx -= m_b * coefficient * gx

@@ -11,6 +11,7 @@ from fsi.config import KernelName
 from fsi.neighbors import neighbour_lists
 from fsi.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
+from fsi.terms.eos import pressure as tait_pressure
 
 
 def test_bench_cases_have_the_quoted_sizes_and_schemes():
@@ -42,9 +43,12 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     state.velocity[:] = np.random.default_rng(0).normal(0.0, 0.01, state.velocity.shape) * state.fluid[:, None]
     rates = simulation.evaluate(state, 0.0)
     cells, c = simulation.cells, simulation.fluid_rates.constants
+
+    def tait(density):                    # the solver's pressures: Eq. 8 in double from the densities
+        return tait_pressure(density, c.rho0, c.tait_b, c.gamma)
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
-    floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
+    floor_pass(state.position, state.velocity, state.density, tait(state.density), state.mass, cells.cell_start,
                cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     fluid = state.fluid
     # the solver stores density rates in single precision (fsi.rates.Rates)
@@ -53,7 +57,7 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     # the solver adds viscosity for approaching pairs; compare where it cannot act: the pressure part alone
     state.velocity[:] = 0.0
     rates = simulation.evaluate(state, 0.0)
-    floor_pass(state.position, state.velocity, state.density, rates.pressure, state.mass, cells.cell_start,
+    floor_pass(state.position, state.velocity, state.density, tait(state.density), state.mass, cells.cell_start,
                cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     # The solver takes each pair once and adds the later particle's half into its single-precision
     # row (fsi.rates): a rounding per neighbour at most, at the scale of the largest acceleration

@@ -6,18 +6,23 @@ import numpy as np
 from numba import njit, prange
 
 
+@njit(cache=True, inline="always")
+def tait_pressure(density, rho0, b, gamma):
+    """P [Pa] from density [kg/m^3], in double: (rho/rho0)^gamma - 1 is a
+    difference of terms near 1, which single precision would round away."""
+    ratio = density / rho0
+    if gamma == 7.0:
+        # the usual gamma, by multiplication: a general power costs several times more
+        cube = ratio * ratio * ratio
+        return b * (cube * cube * ratio - 1.0)
+    return b * (ratio ** gamma - 1.0)
+
+
 @njit(cache=True, parallel=True)
 def fill_pressure(density, rho0, b, gamma, pressure):
     """Fill pressure [Pa] from density [kg/m^3]."""
-    seven = gamma == 7.0
     for i in prange(density.shape[0]):
-        ratio = density[i] / rho0
-        if seven:
-            # the usual gamma, by multiplication: a general power costs several times more
-            cube = ratio * ratio * ratio
-            pressure[i] = b * (cube * cube * ratio - 1.0)
-        else:
-            pressure[i] = b * (ratio ** gamma - 1.0)
+        pressure[i] = tait_pressure(float(density[i]), rho0, b, gamma)
 
 
 @njit(cache=True, inline="always")
