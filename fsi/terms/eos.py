@@ -3,7 +3,7 @@ B = c0^2 rho0 / gamma, and the sound speed c = c0 (rho / rho0)^((gamma - 1) / 2)
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 
 @njit(cache=True, inline="always")
@@ -16,13 +16,6 @@ def tait_pressure(density, rho0, b, gamma):
         cube = ratio * ratio * ratio
         return b * (cube * cube * ratio - 1.0)
     return b * (ratio ** gamma - 1.0)
-
-
-@njit(cache=True, parallel=True)
-def fill_pressure(density, rho0, b, gamma, pressure):
-    """Fill pressure [Pa] from density [kg/m^3]."""
-    for i in prange(density.shape[0]):
-        pressure[i] = tait_pressure(float(density[i]), rho0, b, gamma)
 
 
 @njit(cache=True, inline="always")
