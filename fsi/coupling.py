@@ -46,17 +46,40 @@ def place_rigid_group(state: ParticleState, members: np.ndarray, reference_at_st
     planar (2D runs): y is set exactly to 0. Round-off from a backend (1e-17 m/s
     out of the plane) would otherwise grow: a compressed 2D particle layer has
     nothing holding it in y."""
-    rotation = to_matrix(body.orientation_wxyz)
-    arm = (state.reference_position[members] - reference_at_start) @ rotation.T
-    position = body.position_m + arm
-    velocity = body.linear_velocity_m_s + np.cross(body.angular_velocity_rad_s, arm)
-    if planar:
-        position[:, 1] = 0.0
-        velocity[:, 1] = 0.0
-    state.position[members] = position
-    state.velocity[members] = velocity
-    if turn is not None and len(state.ghost_offset):
-        state.ghost_offset[members] = state.ghost_offset[members] @ turn.T
+    carry_ghosts = turn is not None and len(state.ghost_offset) > 0
+    _place_group(state.position, state.velocity, state.reference_position, state.ghost_offset, members,
+                 np.asarray(reference_at_start, dtype=np.float64), to_matrix(body.orientation_wxyz),
+                 body.position_m, body.linear_velocity_m_s, body.angular_velocity_rad_s,
+                 turn if carry_ghosts else _NO_TURN, carry_ghosts, planar)
+
+
+_NO_TURN = np.eye(3)
+
+
+@njit(cache=True)
+def _place_group(position, velocity, reference_position, ghost_offset, members, reference_at_start, rotation,
+                 centre, linear, angular, turn, carry_ghosts, planar):
+    """r_k = R0 + R(q) (r_k(0) - R0(0)), u_k = V + Omega x (r_k - R0), each member."""
+    for i in range(members.shape[0]):
+        k = members[i]
+        bx = reference_position[k, 0] - reference_at_start[0]
+        by = reference_position[k, 1] - reference_at_start[1]
+        bz = reference_position[k, 2] - reference_at_start[2]
+        ax = rotation[0, 0] * bx + rotation[0, 1] * by + rotation[0, 2] * bz
+        ay = rotation[1, 0] * bx + rotation[1, 1] * by + rotation[1, 2] * bz
+        az = rotation[2, 0] * bx + rotation[2, 1] * by + rotation[2, 2] * bz
+        position[k, 0] = centre[0] + ax
+        position[k, 1] = 0.0 if planar else centre[1] + ay
+        position[k, 2] = centre[2] + az
+        velocity[k, 0] = linear[0] + angular[1] * az - angular[2] * ay
+        velocity[k, 1] = 0.0 if planar else linear[1] + angular[2] * ax - angular[0] * az
+        velocity[k, 2] = linear[2] + angular[0] * ay - angular[1] * ax
+        if carry_ghosts:
+            gx = ghost_offset[k, 0]
+            gy = ghost_offset[k, 1]
+            gz = ghost_offset[k, 2]
+            for d in range(3):
+                ghost_offset[k, d] = turn[d, 0] * gx + turn[d, 1] * gy + turn[d, 2] * gz
 
 
 def fluid_wrenches(state: ParticleState, acceleration: np.ndarray, centres_of_mass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
