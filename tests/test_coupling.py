@@ -52,6 +52,22 @@ def test_prescribed_rotation_moves_particles_rigidly_and_exactly():
     np.testing.assert_allclose(s.velocity[paddle], np.cross(omega, arm), atol=1e-12)
 
 
+def test_placing_a_turned_body_turns_its_ghost_offsets_with_it():
+    """mDBC ghost offsets are wall-normal vectors fixed in the body: a turn of
+    the body since its last placement turns them by the same rotation."""
+    from fsi.bodies import BodyState
+    from fsi.coupling import place_rigid_group
+    position = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    state = ParticleState.from_arrays(position, np.zeros((2, 3)), 1000.0, 1.0, ParticleKind.BODY_BOUNDARY,
+                                      group=0, reference_positions=True, ghost_offset=[[0.1, 0, 0], [0, 0, -0.2]])
+    q = from_rotation_vector([0.0, 0.5 * np.pi, 0.0])            # x -> -z, z -> x
+    body = BodyState([0.0, 0.0, 0.0], q, [0.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    place_rigid_group(state, np.arange(2), np.zeros(3), body, to_matrix(q))
+    np.testing.assert_allclose(state.position, [[0, 0, -1.0], [1.0, 0, 0]], atol=1e-15)
+    np.testing.assert_allclose(state.velocity, [[-1.0, 0, 0], [0, 0, -1.0]], atol=1e-7)     # omega x arm
+    np.testing.assert_allclose(state.ghost_offset, [[0, 0, -0.1], [-0.2, 0, 0]], atol=1e-15)
+
+
 def test_submerged_fixed_body_feels_buoyancy_rho_g_v():
     builder = small_tank()
     builder.add_body("held", box_prism(0.1, 0.1, (0.2, 0.0, 0.2)), density_kg_m3=2000.0, dofs=LOCKED)
