@@ -71,6 +71,12 @@ def check_plane(case) -> None:
             raise ConfigError(f"case {case.name!r} is 2D (x-z plane) but {int(off.sum())} particles have y != 0 "
                               f"(first at y = {case.state.position[off][0, 1]:.4g} m): build it with dim=3, "
                               "or place everything at y = 0")
+        moving = np.abs(case.state.velocity[:, 1]) > 0.0
+        if moving.any():
+            # the 2D pair loop has no y components at all (fsi.rates): a y velocity would go unseen
+            raise ConfigError(f"case {case.name!r} is 2D (x-z plane) but {int(moving.sum())} particles have a "
+                              f"y velocity (first {float(case.state.velocity[moving][0, 1]):.4g} m/s): give them "
+                              "velocities in x and z only")
     else:
         fluid = case.state.fluid
         if fluid.any() and np.ptp(case.state.position[fluid, 1]) < 0.5 * p.particle_spacing_m:

@@ -112,6 +112,10 @@ def test_2d_and_3d_settings_that_contradict_each_other():
     case.state.position[0, 1] = 0.05
     with pytest.raises(ConfigError, match="is 2D .* y != 0"):
         check_case(case)
+    case = tank().build("t")
+    case.state.velocity[3, 1] = 0.1
+    with pytest.raises(ConfigError, match="is 2D .* have a y velocity"):
+        check_case(case)
     p = SPHParameters(dim=3, particle_spacing_m=0.02, sound_speed_m_s=20.0)
     flat = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.4, 0.02, 0.2)).build("flat")
     with pytest.raises(ConfigError, match="one particle thick in y"):
