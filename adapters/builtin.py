@@ -71,6 +71,9 @@ class _Body:
     angular_momentum: np.ndarray        # (3,) world, at the same half step
     wrench: Wrench
     last_dt: float = 0.0                # 0 until the first step: nothing to finish
+    # inverse_inertia() of the orientation array it was computed for
+    _inverse_for: np.ndarray | None = field(default=None, repr=False, compare=False)
+    _inverse: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def translation_free(self) -> np.ndarray:
@@ -85,16 +88,23 @@ class _Body:
         return rotation @ self.spec.mass.inertia_kg_m2 @ rotation.T
 
     def inverse_inertia(self) -> np.ndarray:
-        """World-frame inverse inertia restricted to the free rotations."""
+        """World-frame inverse inertia restricted to the free rotations
+        (read-only: it is kept for as long as the orientation array is the
+        same one; every turn of the body assigns a new array)."""
+        if self._inverse_for is self.orientation:
+            return self._inverse
         free = self.rotation_free
         if free.sum() == 0:
-            return np.zeros((3, 3))
-        if free.sum() == 1:
+            inverse = np.zeros((3, 3))
+        elif free.sum() == 1:
             axis = int(np.argmax(free))
             inverse = np.zeros((3, 3))
             inverse[axis, axis] = 1.0 / self.world_inertia()[axis, axis]
-            return inverse
-        return np.linalg.inv(self.world_inertia())
+        else:
+            inverse = np.linalg.inv(self.world_inertia())
+        inverse.setflags(write=False)
+        self._inverse_for, self._inverse = self.orientation, inverse
+        return inverse
 
     def angular_velocity(self, angular_momentum: np.ndarray) -> np.ndarray:
         return self.inverse_inertia() @ angular_momentum
