@@ -177,7 +177,7 @@ class FluidRates:
         zero_rates(r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed, r.contact_acceleration)
         for tasks in self._passes(cells, state.kind):
             pair_rates(
-                state.position, state.velocity, state.density, state.mass, state.kind, state.group, awake,
+                state.position, state.velocity, state.density, state.mass, state.kind,
                 cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
                 c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
                 self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
@@ -331,7 +331,7 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(position, velocity, density, mass, kind, group, body_awake,
+def pair_rates(position, velocity, density, mass, kind,
                cell_start, order, cell_of, shape, reach, fluid_count, tasks,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
@@ -352,9 +352,9 @@ def pair_rates(position, velocity, density, mass, kind, group, body_awake,
         partner_end = tasks[t, 3]
         for ka in range(tasks[t, 0], tasks[t, 1]):
             a = order[ka]
-            if not interacts(a, kind, group, body_awake, fluid_count, shape, cell_of, reach):
-                continue
             fluid_a = kind[a] == FLUID
+            if not (fluid_a or near_fluid(fluid_count, shape, cell_of[a], reach)):
+                continue                                  # a dry boundary particle: no fluid pair
             xa = position[a, 0]
             ya = position[a, 1]
             za = position[a, 2]
