@@ -291,15 +291,24 @@ def interacts(a, kind, group, body_awake, fluid_count, shape, cell_of, reach):
 
 @njit(cache=True, inline="always")
 def is_awake_body(a, kind, group, body_awake):
+    """A body particle of an awake body (a group past body_awake's end counts as awake)."""
     return kind[a] == BODY and (group[a] >= body_awake.shape[0] or body_awake[group[a]])
 
 
-def awake_body_particles(kind: np.ndarray, group: np.ndarray, body_awake: np.ndarray) -> np.ndarray:
-    """Indices of the particles of awake bodies (a group past body_awake's end counts as awake)."""
-    body = np.flatnonzero(kind == BODY)
-    groups = group[body]
-    past_end = groups >= len(body_awake)
-    return body[past_end | body_awake[np.where(past_end, 0, groups)]]
+@njit(cache=True)
+def awake_body_particles(kind, group, body_awake):
+    """Indices of the particles that is_awake_body takes."""
+    count = 0
+    for a in range(kind.shape[0]):
+        if is_awake_body(a, kind, group, body_awake):
+            count += 1
+    indices = np.empty(count, dtype=np.int64)
+    count = 0
+    for a in range(kind.shape[0]):
+        if is_awake_body(a, kind, group, body_awake):
+            indices[count] = a
+            count += 1
+    return indices
 
 
 @njit(cache=True, parallel=True)
