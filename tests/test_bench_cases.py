@@ -11,7 +11,7 @@ from fsi.config import KernelName
 from fsi.neighbors import neighbour_lists
 from fsi.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
-from fsi.terms.eos import pressure as tait_pressure
+from fsi.terms.eos import pressure as eos_pressure
 
 
 def test_bench_cases_have_the_quoted_sizes_and_schemes():
@@ -45,7 +45,7 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     cells, c = simulation.cells, simulation.fluid_rates.constants
 
     def tait(density):                    # the solver's pressures: Eq. 8 in double from the densities
-        return tait_pressure(density, c.rho0, c.tait_b, c.gamma)
+        return eos_pressure(density, c.rho0, c.tait_b, c.gamma)
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
     floor_pass(state.position, state.velocity, state.density, tait(state.density), state.mass, cells.cell_start,

@@ -17,7 +17,7 @@ from fsi.neighbors import CellList, brute_force_neighbour_lists
 from fsi.particles import SINGLE_ROUNDOFF, ParticleKind
 from fsi.rates import FluidRates
 from fsi.terms import diffusion
-from fsi.terms.eos import pressure as tait_pressure, sound_speed
+from fsi.terms.eos import pressure as eos_pressure, sound_speed
 from fsi.terms.laminar import laminar_factor
 from fsi.terms.momentum import pressure_coefficient
 from fsi.terms.tensile import artificial_pressure, tensile_term
@@ -101,7 +101,7 @@ def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_
     cells = CellList.build(state.position, p.support_radius_m, state.kind, reach=2)
     results = [FluidRates(p, work_chunks=chunks)(state, cells) for chunks in (1, 3, 40)]
     # the loop's pressures: Eq. 8 in double from the single-precision densities
-    pressure = tait_pressure(state.density, 1000.0, p.tait_b_pa, 7.0)
+    pressure = eos_pressure(state.density, 1000.0, p.tait_b_pa, 7.0)
     assert np.all(pressure[state.kind == FLUID] < 0) is np.False_       # both signs present
     expected = own_neighbour_sums(p, state, pressure, FluidRates(p).constants)
     neighbours = max(len(found) for found in brute_force_neighbour_lists(state.position, p.support_radius_m))

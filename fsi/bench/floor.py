@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from ..kernels import gradient_factor
 from ..neighbors import row_range
-from ..terms.eos import pressure as tait_pressure
+from ..terms.eos import pressure as eos_pressure
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -63,7 +63,7 @@ def time_floor(simulation, passes: int) -> float:
 
     state, c = simulation.state, simulation.fluid_rates.constants
     cells = simulation.neighbour_grid(state)          # the solver's own grid for these particles
-    pressure = tait_pressure(state.density, c.rho0, c.tait_b, c.gamma)
+    pressure = eos_pressure(state.density, c.rho0, c.tait_b, c.gamma)
     acceleration = np.zeros((state.count, 3))
     density_rate = np.zeros(state.count)
     arguments = (state.position, state.velocity, state.density, pressure, state.mass, cells.cell_start,
