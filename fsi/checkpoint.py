@@ -98,7 +98,8 @@ def save(path: Path, simulation, run: dict, observer_states: list) -> None:
         particles = f.create_group("particles")
         for field_ in fields(simulation.state):
             particles.create_dataset(field_.name, data=getattr(simulation.state, field_.name))
-        for name, arrays in (("bodies", _adapter_state(simulation)), ("coupling", simulation.coupling.save_state())):
+        for name, arrays in (("bodies", _adapter_state(simulation)), ("coupling", simulation.coupling.save_state()),
+                             ("pair_list", simulation.pair_list_arrays())):
             group = f.create_group(name)
             for key, value in arrays.items():
                 group.create_dataset(key, data=value)
@@ -130,6 +131,7 @@ class Checkpoint:
     particles: dict[str, np.ndarray]
     bodies: dict[str, np.ndarray]
     coupling: dict[str, np.ndarray]
+    pair_list: dict[str, np.ndarray]
     observer_states: list
     excluded_log: list
 
@@ -152,6 +154,8 @@ def load(run_dir: str | Path) -> Checkpoint:
                               particles={k: v[...] for k, v in f["particles"].items()},
                               bodies={k: v[...] for k, v in f["bodies"].items()},
                               coupling={k: v[...] for k, v in f["coupling"].items()},
+                              # absent before stop 23: the continued run then finds its list anew
+                              pair_list={k: v[...] for k, v in f["pair_list"].items()} if "pair_list" in f else {},
                               observer_states=pickle.loads(f["observers"][()].tobytes()),
                               excluded_log=pickle.loads(f["excluded_log"][()].tobytes()))
     except OSError as error:
@@ -175,5 +179,6 @@ def restore(simulation, checkpoint: Checkpoint, observers=()) -> None:
             for i in range(adapter.body_count):
                 adapter.set_state(i, BodyState(**{key: bodies[f"state_{key}"][i] for key in BODY_STATE_FIELDS}))
     simulation.coupling.load_state(checkpoint.coupling)
+    simulation.restore_pair_list(checkpoint.pair_list)
     for observer, state in zip(observers, checkpoint.observer_states):
         observer.restore_state(state)

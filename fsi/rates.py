@@ -29,6 +29,7 @@ from numba import njit, prange
 from .config import DensityDiffusion, SPHParameters
 from .kernels import KERNEL_IDS, CUBIC_SPLINE, kernel_and_gradient, kernel_value, normalisation
 from .neighbors import CellList, near_fluid, row_range
+from .pair_list import PairList
 from .particles import ParticleKind, ParticleState
 from .terms import diffusion
 from .terms.continuity import continuity_contribution
@@ -43,6 +44,13 @@ from .terms.xsph import xsph_weight
 FLUID = int(ParticleKind.FLUID)
 BODY = int(ParticleKind.BODY_BOUNDARY)
 FIXED = int(ParticleKind.FIXED_BOUNDARY)
+
+#: the skin of the pair list (fsi.pair_list) as a fraction of the support. The list is
+#: found anew once a particle has moved half of it (0.14 dp at h = 1.41 dp): every 22
+#: steps in the bench's 2D dam break at 6e3 particles, every 55 at 2e4. At 0.05 and 0.1
+#: the 2D step cost the same to within the noise. The list holds 1.4 times the pairs within
+#: the support at the start (lattice shells lie at 2.83 and 3 dp, just beyond 2h = 2.82 dp)
+PAIR_LIST_SKIN = 0.1
 
 DIFFUSION_IDS = {
     DensityDiffusion.NONE: diffusion.NONE,
@@ -147,14 +155,21 @@ class Rates:
 class FluidRates:
     """Evaluates Rates for a state; owns its work arrays between steps."""
 
-    def __init__(self, parameters: SPHParameters, work_chunks: int | None = None):
+    def __init__(self, parameters: SPHParameters, work_chunks: int | None = None, pair_list: bool | None = None):
         """work_chunks: runs of the cell order the pair loop is split into,
-        one per Numba thread when None."""
+        one per Numba thread when None. pair_list: whether the pair loop
+        takes its pairs from a pair list (fsi.pair_list) rather than
+        scanning the cells of the grid it is given; by default in 2D only
+        (in 3D the list would need more memory than the particles)."""
         self.parameters = parameters
         self.work_chunks = work_chunks
         self.constants = PairConstants.from_parameters(parameters)
         self._rates: Rates | None = None
         self._tasks: np.ndarray | None = None      # the pair loop's work, rows of _passes
+        support = self.constants.support
+        self.pair_list = PairList(support, PAIR_LIST_SKIN * support) if (
+            parameters.dim == 2 if pair_list is None else pair_list) else None
+        self._list_passes: list[np.ndarray] = []   # the tasks over the pair list's grid, found with it
         self._all_awake = np.ones(1, dtype=np.bool_)
         self._gravity = np.asarray(self.constants.gravity, dtype=np.float64)
         # None where a term is off: Numba compiles the pair loop without it (each 5-10 % of the loop)
@@ -175,11 +190,18 @@ class FluidRates:
         c = self.constants
         awake = self._all_awake if body_awake is None or len(body_awake) == 0 else body_awake
         zero_rates(r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed, r.contact_acceleration)
-        for tasks in self._passes(cells, state.kind):
+        pairs = self.pair_list
+        if pairs is not None:
+            if pairs.update(state, cells):
+                self._list_passes = self._pair_list_passes(cells, state.kind)
+            order, passes, partners, partner_counts = pairs.order, self._list_passes, pairs.partners, pairs.counts
+        else:
+            order, passes, partners, partner_counts = cells.order, self._passes(cells, state.kind), None, None
+        for tasks in passes:
             pair_rates(
                 state.position, state.velocity, state.density, state.mass, state.kind,
-                cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
-                c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
+                cells.cell_start, order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
+                partners, partner_counts, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
                 self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
                 c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
         if len(r.contact_acceleration):
@@ -199,7 +221,18 @@ class FluidRates:
                 r.shifting_velocity, r.position_divergence)
         return r
 
-    def _passes(self, cells: CellList, kind: np.ndarray) -> list[np.ndarray]:
+    def restore_pair_list(self, state: ParticleState, position_at_build: np.ndarray, cells: CellList) -> None:
+        """The pair list a checkpointed run had, from the positions it was
+        built from and their grid: a continued run takes its pairs in the
+        same order, bit for bit."""
+        self.pair_list.build(state, cells, position_at_build)
+        self._list_passes = self._pair_list_passes(cells, state.kind)
+
+    def _pair_list_passes(self, cells: CellList, kind: np.ndarray) -> list[np.ndarray]:
+        # copies: the tasks array is the cell scan's too, refilled by each call of _passes
+        return [tasks.copy() for tasks in self._passes(cells, kind, self.pair_list.reach)]
+
+    def _passes(self, cells: CellList, kind: np.ndarray, reach: int | None = None) -> list[np.ndarray]:
         """The pair loop's tasks, rows (first, end, partner_from, partner_end)
         of positions in the cell order: particles first..end take their
         pairs with the later particles at partner_from..partner_end. The
@@ -209,13 +242,15 @@ class FluidRates:
         the tail of the earlier run, whose later neighbours end before the
         cell `span` after its last particle's. No two tasks of a pass write
         one particle's row; where a run is too short for that, the crossing
-        pairs go one task at a time."""
+        pairs go one task at a time. reach: the cells on each side that
+        hold a particle's neighbours (the grid's own by default; more for
+        the pair list's support + skin)."""
         chunks = max(1, min(self.work_chunks or numba.get_num_threads(), len(cells.order)))
         if self._tasks is None or len(self._tasks) != 2 * chunks - 1:
             self._tasks = np.empty((2 * chunks - 1, 4), dtype=np.int64)
         inside, crossing = self._tasks[:chunks], self._tasks[chunks:]
-        disjoint = fill_tasks(cells.order, kind, cells.cell_start, cells.cell_of, cells.shape, cells.reach,
-                              inside, crossing)
+        disjoint = fill_tasks(cells.order, kind, cells.cell_start, cells.cell_of, cells.shape,
+                              cells.reach if reach is None else reach, inside, crossing)
         if chunks == 1:
             return [inside]
         if disjoint:
@@ -341,28 +376,36 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind,
-               cell_start, order, cell_of, shape, reach, fluid_count, tasks,
+               cell_start, order, cell_of, shape, reach, fluid_count, tasks, partners, partner_counts,
                h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
                acceleration, density_rate, xsph_sum, signal_speed):
     """Adds each pair with fluid in it of one pass of tasks
     (FluidRates._passes) once, into both particles' rows: a task's particles
-    take their neighbours later in the cell order (the later half of their
-    cells) within the task's partner range. laminar_nu and diffusion_id are
-    None where the term is off; y_axis is None in a 2D run, whose particles
-    all lie at y = 0 with no y velocity, and the loop is compiled without
-    the y components (12-14 % of a 2D loop)."""
+    take their neighbours later in the cell order within the task's partner
+    range: from the later half of their cells, or, where partners is given
+    (a fsi.pair_list.PairList built on this grid), from their rows of it.
+    partners, laminar_nu and diffusion_id are None where unused, and the
+    loop is compiled without them; y_axis is None in a 2D run, whose
+    particles all lie at y = 0 with no y velocity, and the loop is compiled
+    without the y components (12-14 % of a 2D loop)."""
     support2 = support * support
     inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
     reach_y = reach if shape[1] > 1 else 0                 # a 2D grid is one cell deep in y
+    row_width = 2 * reach_y + 1
+    # the later half of a particle's cells: its own row on, in rows of x-neighbouring cells
+    rows = 1 if partners is not None else (reach + 1) * row_width
     for t in prange(tasks.shape[0]):
         partner_from = tasks[t, 2]
         partner_end = tasks[t, 3]
         for ka in range(tasks[t, 0], tasks[t, 1]):
             a = order[ka]
             fluid_a = kind[a] == FLUID
-            if not (fluid_a or near_fluid(fluid_count, shape, cell_of[a], reach)):
+            if partners is not None:
+                if partner_counts[ka] == 0:
+                    continue
+            elif not (fluid_a or near_fluid(fluid_count, shape, cell_of[a], reach)):
                 continue                                  # a dry boundary particle: no fluid pair
             xa = position[a, 0]
             ya = position[a, 1]
@@ -384,83 +427,100 @@ def pair_rates(position, velocity, density, mass, kind,
             sy = 0.0
             sz = 0.0
             mu_max = 0.0
-            for dz in range(0, reach + 1):                    # the rows from its own on: the later half
-                for dy in range(-reach_y if dz > 0 else 0, reach_y + 1):
+            for row in range(rows):
+                if partners is not None:
+                    first = 0
+                    stop = partner_counts[ka]
+                else:
+                    dz = row // row_width
+                    dy = row % row_width - reach_y
+                    if dz == 0 and dy < 0:
+                        continue                              # earlier rows of its own layer
                     start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                     # its own pairs only: with later particles, in the task's partner range
-                    for k in range(max(start, ka + 1, partner_from), min(end, partner_end)):
-                        b = order[k]
-                        # the distance first: most candidates of the cells are beyond the support
-                        rx = xa - position[b, 0]
-                        ry = ya - position[b, 1] if y_axis is not None else 0.0
-                        rz = za - position[b, 2]
-                        r2 = rx * rx + ry * ry + rz * rz
-                        if r2 >= support2 or r2 < 1e-24:      # outside the support, or on top of a
+                    first = max(start, ka + 1, partner_from)
+                    stop = min(end, partner_end)
+                for k in range(first, stop):
+                    if partners is not None:
+                        kb = partners[ka, k]                  # rising: the task's range is one stretch
+                        if kb < partner_from:
                             continue
-                        fluid_b = kind[b] == FLUID
-                        if not (fluid_a or fluid_b):
-                            continue                          # boundary pairs do not interact
-                        r = math.sqrt(r2)
-                        w_ab, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
-                        gx = factor * rx
-                        gy = factor * ry
-                        gz = factor * rz
-                        vx = vxa - velocity[b, 0]
-                        vy = vya - velocity[b, 1] if y_axis is not None else 0.0
-                        vz = vza - velocity[b, 2]
-                        m_b = float(mass[b])
-                        rho_b = float(density[b])
-                        v_dot_g = vx * gx + vy * gy + vz * gz      # the same from b's side: v_ba . grad_b W_ba
-                        mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
-                        mu_max = max(mu_max, abs(mu_ab))
-                        coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
-                                                       tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
-                                                       alpha_visc if fluid_a and fluid_b else alpha_visc_wall,
-                                                       tensile_inverse_w_dp, rho0, c0, gamma)
-                        # Eq. 5 and Eq. 7 (continuity); b's sums: grad_b W_ba = -g, v_ba = -v
-                        ax -= m_b * coefficient * gx
-                        ay -= m_b * coefficient * gy
-                        az -= m_b * coefficient * gz
-                        bx = m_a * coefficient * gx
-                        by = m_a * coefficient * gy
-                        bz = m_a * coefficient * gz
-                        drho += continuity_contribution(m_b, v_dot_g)
-                        drho_b = continuity_contribution(m_a, v_dot_g)
-                        if laminar_nu is not None:
-                            # Lo & Shao (2002) laminar viscosity, fluid-fluid and fluid-wall
-                            lam = laminar_factor(laminar_nu, rx * gx + ry * gy + rz * gz, rho_a, rho_b, r2, eta2)
-                            ax += m_b * lam * vx
-                            ay += m_b * lam * vy
-                            az += m_b * lam * vz
-                            bx -= m_a * lam * vx
-                            by -= m_a * lam * vy
-                            bz -= m_a * lam * vz
-                        if fluid_a and fluid_b:
-                            # Eq. 9 (XSPH): sum m_b / rhobar v_ba W; W / rhobar is the same for both
-                            weight = xsph_weight(1.0, rho_a, rho_b, w_ab)
-                            sx -= m_b * weight * vx
-                            sy -= m_b * weight * vy
-                            sz -= m_b * weight * vz
-                            xsph_sum[b, 0] += m_a * weight * vx
-                            if y_axis is not None:
-                                xsph_sum[b, 1] += m_a * weight * vy
-                            xsph_sum[b, 2] += m_a * weight * vz
-                            if diffusion_id is not None:
-                                g_dot_r = gravity[0] * rx + gravity[1] * ry + gravity[2] * rz
-                                r_dot_g = rx * gx + ry * gy + rz * gz
-                                psi = diffusion.density_difference(diffusion_id, rho_a, rho_b, g_dot_r,
-                                                                   rho0, tait_b, gamma)
-                                drho += diffusion.diffusion_contribution(delta_h_c0, psi, r_dot_g, r2, eta2, m_b, rho_b)
-                                psi_b = diffusion.density_difference(diffusion_id, rho_b, rho_a, -g_dot_r,
-                                                                     rho0, tait_b, gamma)
-                                drho_b += diffusion.diffusion_contribution(delta_h_c0, psi_b, r_dot_g, r2, eta2,
-                                                                           m_a, rho_a)
-                        acceleration[b, 0] += bx
+                        if kb >= partner_end:
+                            break
+                        b = order[kb]
+                    else:
+                        b = order[k]
+                    # the distance first: most candidates of the cells are beyond the support
+                    rx = xa - position[b, 0]
+                    ry = ya - position[b, 1] if y_axis is not None else 0.0
+                    rz = za - position[b, 2]
+                    r2 = rx * rx + ry * ry + rz * rz
+                    if r2 >= support2 or r2 < 1e-24:      # outside the support, or on top of a
+                        continue
+                    fluid_b = kind[b] == FLUID
+                    if not (fluid_a or fluid_b):
+                        continue                          # boundary pairs do not interact
+                    r = math.sqrt(r2)
+                    w_ab, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
+                    gx = factor * rx
+                    gy = factor * ry
+                    gz = factor * rz
+                    vx = vxa - velocity[b, 0]
+                    vy = vya - velocity[b, 1] if y_axis is not None else 0.0
+                    vz = vza - velocity[b, 2]
+                    m_b = float(mass[b])
+                    rho_b = float(density[b])
+                    v_dot_g = vx * gx + vy * gy + vz * gz      # the same from b's side: v_ba . grad_b W_ba
+                    mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
+                    mu_max = max(mu_max, abs(mu_ab))
+                    coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
+                                                   tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
+                                                   alpha_visc if fluid_a and fluid_b else alpha_visc_wall,
+                                                   tensile_inverse_w_dp, rho0, c0, gamma)
+                    # Eq. 5 and Eq. 7 (continuity); b's sums: grad_b W_ba = -g, v_ba = -v
+                    ax -= m_b * coefficient * gx
+                    ay -= m_b * coefficient * gy
+                    az -= m_b * coefficient * gz
+                    bx = m_a * coefficient * gx
+                    by = m_a * coefficient * gy
+                    bz = m_a * coefficient * gz
+                    drho += continuity_contribution(m_b, v_dot_g)
+                    drho_b = continuity_contribution(m_a, v_dot_g)
+                    if laminar_nu is not None:
+                        # Lo & Shao (2002) laminar viscosity, fluid-fluid and fluid-wall
+                        lam = laminar_factor(laminar_nu, rx * gx + ry * gy + rz * gz, rho_a, rho_b, r2, eta2)
+                        ax += m_b * lam * vx
+                        ay += m_b * lam * vy
+                        az += m_b * lam * vz
+                        bx -= m_a * lam * vx
+                        by -= m_a * lam * vy
+                        bz -= m_a * lam * vz
+                    if fluid_a and fluid_b:
+                        # Eq. 9 (XSPH): sum m_b / rhobar v_ba W; W / rhobar is the same for both
+                        weight = xsph_weight(1.0, rho_a, rho_b, w_ab)
+                        sx -= m_b * weight * vx
+                        sy -= m_b * weight * vy
+                        sz -= m_b * weight * vz
+                        xsph_sum[b, 0] += m_a * weight * vx
                         if y_axis is not None:
-                            acceleration[b, 1] += by
-                        acceleration[b, 2] += bz
-                        density_rate[b] += drho_b
-                        signal_speed[b] = max(signal_speed[b], abs(mu_ab))
+                            xsph_sum[b, 1] += m_a * weight * vy
+                        xsph_sum[b, 2] += m_a * weight * vz
+                        if diffusion_id is not None:
+                            g_dot_r = gravity[0] * rx + gravity[1] * ry + gravity[2] * rz
+                            r_dot_g = rx * gx + ry * gy + rz * gz
+                            psi = diffusion.density_difference(diffusion_id, rho_a, rho_b, g_dot_r,
+                                                               rho0, tait_b, gamma)
+                            drho += diffusion.diffusion_contribution(delta_h_c0, psi, r_dot_g, r2, eta2, m_b, rho_b)
+                            psi_b = diffusion.density_difference(diffusion_id, rho_b, rho_a, -g_dot_r,
+                                                                 rho0, tait_b, gamma)
+                            drho_b += diffusion.diffusion_contribution(delta_h_c0, psi_b, r_dot_g, r2, eta2,
+                                                                       m_a, rho_a)
+                    acceleration[b, 0] += bx
+                    if y_axis is not None:
+                        acceleration[b, 1] += by
+                    acceleration[b, 2] += bz
+                    density_rate[b] += drho_b
+                    signal_speed[b] = max(signal_speed[b], abs(mu_ab))
             acceleration[a, 0] += ax
             acceleration[a, 1] += ay
             acceleration[a, 2] += az

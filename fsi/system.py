@@ -13,6 +13,7 @@ from __future__ import annotations
 import time as wallclock
 from dataclasses import dataclass, field
 
+import numpy as np
 
 from .case import Case
 from .config import GuardLimits, RunControl, WallTreatment
@@ -140,11 +141,13 @@ class Simulation:
         return self.rates
 
     # -- pieces of the pipeline ---------------------------------------------
-    def neighbour_grid(self, state: ParticleState, storage: GridStorage | None = None) -> CellList:
+    def neighbour_grid(self, state: ParticleState, storage: GridStorage | None = None,
+                       position: np.ndarray | None = None) -> CellList:
         """The step's neighbour grid for `state` (cells of the support /
-        cell_reach for this dimension), in new arrays unless `storage` is given."""
-        return CellList.build(state.position, self.parameters.support_radius_m, state.kind,
-                              self.cell_reach[self.parameters.dim], storage)
+        cell_reach for this dimension), in new arrays unless `storage` is
+        given; of its particles at `position` where that is given."""
+        return CellList.build(state.position if position is None else position, self.parameters.support_radius_m,
+                              state.kind, self.cell_reach[self.parameters.dim], storage)
 
     def _update_neighbours(self, state: ParticleState | None = None) -> None:
         state = state if state is not None else self.state
@@ -152,8 +155,11 @@ class Simulation:
         self.cells = self.neighbour_grid(state, self._grid_storage)
 
     def _reorder_if_due(self) -> None:
-        """Sort particles by cell; only between steps, never inside one."""
-        if self.step_count % self.reorder_every_steps == 0:
+        """Sort particles by cell; only between steps, never inside one. With
+        a pair list (2D), when the list is to be found anew anyway: until then
+        its pairs, and so the pair loop's memory accesses, stay the same."""
+        pair_list = self.fluid_rates.pair_list
+        if pair_list.stale(self.state) if pair_list is not None else self.step_count % self.reorder_every_steps == 0:
             self._update_neighbours()
             self.state.permute(self.cells.order)
 
@@ -213,6 +219,21 @@ class Simulation:
                 "last_dt": self.last_dt, "next_output_s": self.next_output_s,
                 "leaked_identities": sorted(self.leaked_identities),
                 "integrator_steps": getattr(self.integrator, "steps_taken", None)}
+
+    def pair_list_arrays(self) -> dict[str, np.ndarray]:
+        """What a checkpoint keeps of the pair list (fsi.pair_list): the
+        positions it was built from, where it holds rows of the state."""
+        pairs = self.fluid_rates.pair_list
+        if pairs is None or not pairs.built_for(self.state):
+            return {}
+        return {"position_at_build_m": pairs.position_at_build}
+
+    def restore_pair_list(self, arrays: dict[str, np.ndarray]) -> None:
+        """Rebuild the pair list of pair_list_arrays (none where it kept none)."""
+        if self.fluid_rates.pair_list is None or "position_at_build_m" not in arrays:
+            return
+        position = arrays["position_at_build_m"]
+        self.fluid_rates.restore_pair_list(self.state, position, self.neighbour_grid(self.state, position=position))
 
     def restore_scalars(self, scalars: dict) -> None:
         for name in ("time_s", "step_count", "removed_fluid", "excluded_fluid", "initial_fluid", "last_dt",

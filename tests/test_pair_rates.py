@@ -3,7 +3,9 @@ particles their share. It must give what each particle's own sum over its
 neighbours gives, the equations as written (seed Eqs. 5-7 and 9, Monaghan's
 tensile term, Lo & Shao's laminar viscosity, Fourtakas's diffusion, DBC
 contact of a body with the walls), whether the particles are one work chunk
-or several, whose crossing pairs are taken in a second pass."""
+or several, whose crossing pairs are taken in a second pass, and whether
+the pairs come from a scan of the cells or from a pair list with a skin
+(fsi.pair_list), which must never miss a pair."""
 import math
 
 import numpy as np
@@ -14,8 +16,9 @@ from fsi.config import DensityDiffusion, SPHParameters
 from fsi.geometry import box_mesh, box_prism
 from fsi.kernels import kernel_and_gradient
 from fsi.neighbors import CellList, brute_force_neighbour_lists
+from fsi.pair_list import PairList
 from fsi.particles import SINGLE_ROUNDOFF, ParticleKind
-from fsi.rates import FluidRates
+from fsi.rates import PAIR_LIST_SKIN, FluidRates
 from fsi.terms import diffusion
 from fsi.terms.eos import pressure as eos_pressure, sound_speed
 from fsi.terms.laminar import laminar_factor
@@ -95,11 +98,12 @@ def own_neighbour_sums(p, state, pressure, constants):
     return acceleration, density_rate, xsph, contact, max_mu
 
 
+@pytest.mark.parametrize("pair_list", [False, True], ids=["cell scan", "pair list"])
 @pytest.mark.parametrize("dim", [2, 3])
-def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_or_several(dim):
+def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_or_several(dim, pair_list):
     p, state = scene(dim)
     cells = CellList.build(state.position, p.support_radius_m, state.kind, reach=2)
-    results = [FluidRates(p, work_chunks=chunks)(state, cells) for chunks in (1, 3, 40)]
+    results = [FluidRates(p, work_chunks=chunks, pair_list=pair_list)(state, cells) for chunks in (1, 3, 40)]
     # the loop's pressures: Eq. 8 in double from the single-precision densities
     pressure = eos_pressure(state.density, 1000.0, p.tait_b_pa, 7.0)
     assert np.all(pressure[state.kind == FLUID] < 0) is np.False_       # both signs present
@@ -137,3 +141,68 @@ def test_pairs_crossing_between_long_runs_go_in_one_parallel_pass_that_writes_di
         np.testing.assert_allclose(getattr(split, field), reference, rtol=0,
                                    atol=2 * (neighbours + 1) * SINGLE_ROUNDOFF * np.abs(reference).max())
     np.testing.assert_array_equal(split.signal_speed, whole.signal_speed)
+
+
+def rates_of(rates):
+    return [getattr(rates, field).copy() for field in ("acceleration", "density_rate", "xsph_velocity", "signal_speed")]
+
+
+def assert_same_rates(got, expected, neighbours):
+    for value, reference in zip(got, expected):
+        np.testing.assert_allclose(value, reference, rtol=0,
+                                   atol=2 * (neighbours + 1) * SINGLE_ROUNDOFF * np.abs(reference).max())
+
+
+def test_the_pair_list_holds_every_interacting_pair_within_support_and_skin_once():
+    p, state = scene(2)
+    pairs = PairList(p.support_radius_m, 0.1 * p.support_radius_m)
+    pairs.update(state, CellList.build(state.position, p.support_radius_m, state.kind))
+    listed = set()
+    for row in range(state.count):
+        partners = pairs.partners[row, :pairs.counts[row]]
+        assert np.all(np.diff(partners) > 0) and np.all(partners > row)       # rising, later in the order
+        a = pairs.order[row]
+        listed.update((min(a, b), max(a, b)) for b in pairs.order[partners])
+    fluid = state.kind == FLUID
+    expected = {(a, b) for a, found in enumerate(brute_force_neighbour_lists(state.position, 1.1 * p.support_radius_m))
+                for b in found if a < b and (fluid[a] or fluid[b])}
+    assert listed == expected
+    assert pairs.partners.shape[1] >= pairs.counts.max()      # the first rows outgrew the starting width
+
+
+def test_a_pair_list_is_kept_while_no_particle_moved_half_its_skin_and_still_finds_the_pairs_that_closed_in():
+    """Two fluid particles alone, support + 0.8 skin apart: each moves 0.45
+    skin towards the other, so the list is kept, and they now interact."""
+    p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=15.0)
+    support, skin = p.support_radius_m, PAIR_LIST_SKIN * p.support_radius_m
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.1, 0.0, 0.02))
+    state = builder.build("two").state
+    state.keep(np.arange(state.count) < 2)
+    state.position[:] = [[0.0, 0.0, 0.0], [support + 0.8 * skin, 0.0, 0.0]]
+    listed, scanned = FluidRates(p, pair_list=True), FluidRates(p, pair_list=False)
+
+    def rates(rates_function):
+        return rates_function(state, CellList.build(state.position, support, state.kind))
+    assert np.all(rates(listed).density_rate == 0) and listed.pair_list.builds == 1
+    state.position[:, 0] += [0.45 * skin, -0.45 * skin]
+    state.velocity[:, 0] = [0.1, -0.1]
+    got = rates(listed)
+    assert listed.pair_list.builds == 1                        # kept
+    assert np.all(got.density_rate > 0)                        # the pair, approaching
+    assert_same_rates(rates_of(got), rates_of(rates(scanned)), 1)
+    state.position[0, 0] += 0.2 * skin                          # 0.65 skin from where the list was built
+    rates(listed)
+    assert listed.pair_list.builds == 2
+
+
+def test_a_pair_list_is_found_anew_when_the_rows_are_renumbered():
+    p, state = scene(2)
+    cells = CellList.build(state.position, p.support_radius_m, state.kind)
+    listed = FluidRates(p, pair_list=True)
+    listed(state, cells)
+    state.permute(np.arange(state.count)[::-1].copy())
+    cells = CellList.build(state.position, p.support_radius_m, state.kind)
+    got = rates_of(listed(state, cells))
+    assert listed.pair_list.builds == 2
+    neighbours = max(len(found) for found in brute_force_neighbour_lists(state.position, p.support_radius_m))
+    assert_same_rates(got, rates_of(FluidRates(p, pair_list=False)(state, cells)), neighbours)
