@@ -57,6 +57,7 @@ from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
 from fsi.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised, to_matrix
 
+from .contact_solve import solve_contacts, warm_start
 from .fcl_contact import Contact, MeshContacts
 
 
@@ -108,24 +109,6 @@ class _Body:
 
     def angular_velocity(self, angular_momentum: np.ndarray) -> np.ndarray:
         return self.inverse_inertia() @ angular_momentum
-
-
-@dataclass
-class _ContactRow:
-    """One contact point's share of a sub-step's contact solve; impulses in N s."""
-    contact: Contact
-    a: _Body
-    b: _Body | None
-    arm_a: np.ndarray
-    arm_b: np.ndarray
-    inv_a: np.ndarray
-    inv_b: np.ndarray | None
-    spring_impulse: float          # k d h
-    damping_h: float               # c h
-    along_normal: float            # inverse effective mass along the normal
-    friction: float
-    normal_total: float = 0.0
-    tangent_total: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 class BuiltinAdapter:
@@ -320,153 +303,65 @@ class BuiltinAdapter:
         body.velocity, body.angular_momentum = self._kick(body, 0.5 * (body.last_dt + dt))
 
     # -- contact -------------------------------------------------------------
-    @staticmethod
-    def _point_velocity(body: _Body | None, arm: np.ndarray, inverse_inertia) -> np.ndarray:
-        if body is None:
-            return np.zeros(3)
-        return body.velocity + _cross(inverse_inertia @ body.angular_momentum, arm)
-
-    @staticmethod
-    def _inverse_mass_along(body: _Body | None, arm: np.ndarray, direction: np.ndarray, inverse_inertia) -> float:
-        if body is None:
-            return 0.0
-        moment = _cross(arm, direction)
-        return float(direction @ (body.translation_free * direction) / body.spec.mass.mass_kg
-                     + moment @ inverse_inertia @ moment)
-
-    @staticmethod
-    def _apply_impulse(body: _Body | None, arm: np.ndarray, impulse: np.ndarray) -> None:
-        if body is None:
-            return
-        body.velocity = body.velocity + body.translation_free * impulse / body.spec.mass.mass_kg
-        body.angular_momentum = body.angular_momentum + body.rotation_free * _cross(arm, impulse)
-
     def _resolve_contacts(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Contact impulses over a sub-step h at the current poses; returns the
         impulse and angular impulse (about the centre of mass) each body
-        received, (B, 3) N s and (B, 3) N m s."""
-        contacts = self._contacts.find([b.position for b in self._bodies],
-                                       [to_matrix(b.orientation) for b in self._bodies], skip=self._held)
+        received, (B, 3) N s and (B, 3) N m s. The solve itself is compiled
+        (adapters/contact_solve.py); here the contacts become its arrays."""
+        bodies = self._bodies
+        contacts = self._contacts.find([b.position for b in bodies], [to_matrix(b.orientation) for b in bodies],
+                                       skip=self._held)
         self.last_contacts = contacts
-        received = np.zeros((len(self._bodies), 3))
-        received_angular = np.zeros((len(self._bodies), 3))
+        received = np.zeros((len(bodies), 3))
+        received_angular = np.zeros((len(bodies), 3))
         if not contacts:
             self._warm = _no_warm_start()
             return received, received_angular
-        inverse_inertia = [b.inverse_inertia() for b in self._bodies]
-
-        def exchange(c, a, b, arm_a, arm_b, impulse):
-            """+impulse on the first body at the contact, -impulse on the second; tallied."""
-            self._apply_impulse(a, arm_a, impulse)
-            self._apply_impulse(b, arm_b, -impulse)
-            received[c.first] += impulse
-            received_angular[c.first] += _cross(arm_a, impulse)
-            if b is not None:
-                received[c.second] -= impulse
-                received_angular[c.second] -= _cross(arm_b, impulse)
+        count = len(contacts)
+        pairs = np.array([c.pair for c in contacts], dtype=np.int64).reshape(count, 2)
+        points = np.array([c.point for c in contacts], dtype=float).reshape(count, 3)
+        normal = np.array([c.normal for c in contacts], dtype=float).reshape(count, 3)
+        depth = np.array([c.depth for c in contacts], dtype=float)
+        mass = np.array([b.spec.mass.mass_kg for b in bodies])
+        position = np.array([b.position for b in bodies], dtype=float).reshape(-1, 3)
+        first, second = pairs[:, 0], pairs[:, 1]
+        static = second < 0
+        arm_first = points - position[first]
+        arm_second = np.where(static[:, None], 0.0, points - position[second])
+        reduced = 1.0 / (1.0 / mass[first] + np.where(static, 0.0, 1.0 / mass[np.maximum(second, 0)]))
+        # Bullet's rule, so that both backends combine alike: walls count as 1
+        restitution = np.array([bodies[c.first].spec.restitution * (bodies[c.second].spec.restitution
+                                                                   if c.second is not None else 1.0) for c in contacts])
+        friction = np.array([bodies[c.first].spec.friction * (bodies[c.second].spec.friction
+                                                             if c.second is not None else 1.0) for c in contacts])
         omega = 2 * np.pi / self.contact_time_s
-        prepared = []
-        for c in contacts:
-            a = self._bodies[c.first]
-            b = self._bodies[c.second] if c.second is not None else None
-            arm_a = c.point - a.position
-            arm_b = c.point - b.position if b is not None else np.zeros(3)
-            inv_a = inverse_inertia[c.first]
-            inv_b = inverse_inertia[c.second] if b is not None else None
-            reduced = 1.0 / (1.0 / a.spec.mass.mass_kg + (1.0 / b.spec.mass.mass_kg if b is not None else 0.0))
-            # Bullet's rule, so that both backends combine alike: walls count as 1
-            restitution = a.spec.restitution * (b.spec.restitution if b is not None else 1.0)
-            friction = a.spec.friction * (b.spec.friction if b is not None else 1.0)
-            zeta = damping_ratio_for_restitution(restitution, h * omega)
-            # a fixed share per contact point: a share that followed the number of
-            # points would change the stiffness whenever a point lifts off, and
-            # that pumps energy into a rocking body
-            stiffness = reduced * omega ** 2 / self.contact_points_per_pair
-            damping = 2.0 * zeta * reduced * omega / self.contact_points_per_pair
-            along_normal = (self._inverse_mass_along(a, arm_a, c.normal, inv_a)
-                            + self._inverse_mass_along(b, arm_b, c.normal, inv_b))
-            prepared.append(_ContactRow(c, a, b, arm_a, arm_b, inv_a, inv_b, stiffness * c.depth * h,
-                                        damping * h, along_normal, friction))
-        self._start_warm(prepared, h, exchange)
-        for _ in range(self.contact_iterations):
-            change = 0.0
-            for row in prepared:
-                change = max(change, self._normal_impulse(row, exchange), self._friction_impulse(row, exchange))
-            largest = max(row.normal_total for row in prepared)
-            if change <= self.contact_tolerance * largest:
-                break
-        self._warm = {"pairs": np.array([row.contact.pair for row in prepared]).reshape(-1, 2),
-                      "points": np.array([row.contact.point for row in prepared]).reshape(-1, 3),
-                      "normal_n": np.array([row.normal_total / h for row in prepared]),
-                      "tangent_n": np.array([row.tangent_total / h for row in prepared]).reshape(-1, 3)}
-        return received, received_angular
-
-    def _start_warm(self, prepared: list["_ContactRow"], h: float, exchange) -> None:
-        """Start each contact from the force found at the nearest point of the
-        same pair one sub-step before (within 5 % of the body's size): a
-        resting stack then needs a few passes instead of dozens."""
+        zeta = np.array([damping_ratio_for_restitution(e, h * omega) for e in restitution])
+        # a fixed share per contact point: a share that followed the number of
+        # points would change the stiffness whenever a point lifts off, and
+        # that pumps energy into a rocking body
+        stiffness = reduced * omega ** 2 / self.contact_points_per_pair
+        damping = 2.0 * zeta * reduced * omega / self.contact_points_per_pair
+        normal_total = np.zeros(count)
+        tangent_total = np.zeros((count, 3))
         warm = self._warm
-        if not len(warm["pairs"]):
-            return
-        for row in prepared:
-            c = row.contact
-            pair = c.pair
-            same = np.flatnonzero((warm["pairs"][:, 0] == pair[0]) & (warm["pairs"][:, 1] == pair[1]))
-            if not len(same):
-                continue
-            distance = np.linalg.norm(warm["points"][same] - c.point, axis=1)
-            nearest = same[int(np.argmin(distance))]
-            if distance.min() > 0.05 * self._contacts.size(c.first):
-                continue
-            normal = max(0.0, float(warm["normal_n"][nearest])) * h
-            tangent = warm["tangent_n"][nearest] * h
-            tangent = _within_friction_cone(tangent - (tangent @ c.normal) * c.normal, row.friction * normal)
-            row.normal_total, row.tangent_total = normal, tangent
-            exchange(c, row.a, row.b, row.arm_a, row.arm_b, normal * c.normal + tangent)
-
-    def _normal_impulse(self, row: "_ContactRow", exchange) -> float:
-        """The spring-dashpot impulse over the sub-step, J = k d h - c h v_n,
-        with v_n the normal velocity after every impulse of the sub-step: each
-        pass solves this contact's row with the others held (projected
-        Gauss-Seidel, J >= 0). A single pass with the dashpot implicit in its
-        own row only would divide the load a body passes on from the bodies
-        above it by 1 + c h / m, and the bottom box of a stack of two sank
-        0.9 mm instead of 0.05 mm."""
-        c = row.contact
-        approach = self._relative_velocity(row) @ c.normal
-        total = (row.spring_impulse - row.damping_h * approach + row.damping_h * row.along_normal * row.normal_total) \
-            / (1.0 + row.damping_h * row.along_normal)
-        total = max(0.0, total)
-        change = total - row.normal_total
-        row.normal_total = total
-        exchange(c, row.a, row.b, row.arm_a, row.arm_b, change * c.normal)
-        return abs(change)
-
-    def _friction_impulse(self, row: "_ContactRow", exchange) -> float:
-        """Coulomb: the accumulated tangential impulse removes the sliding
-        velocity at the point, clamped to mu x the normal impulse (which later
-        passes may have lowered)."""
-        c = row.contact
-        relative = self._relative_velocity(row)
-        sliding = relative - (relative @ c.normal) * c.normal
-        speed = float(np.linalg.norm(sliding))
-        target = row.tangent_total
-        if speed > 1e-12:
-            direction = sliding / speed
-            inverse_mass = (self._inverse_mass_along(row.a, row.arm_a, direction, row.inv_a)
-                            + self._inverse_mass_along(row.b, row.arm_b, direction, row.inv_b))
-            if inverse_mass > 0:
-                target = target - direction * (speed / inverse_mass)
-        target = _within_friction_cone(target, row.friction * row.normal_total)
-        change = target - row.tangent_total
-        row.tangent_total = target
-        exchange(c, row.a, row.b, row.arm_a, row.arm_b, change)
-        return float(np.linalg.norm(change))
-
-    def _relative_velocity(self, row: "_ContactRow") -> np.ndarray:
-        """Velocity of the first body's point over the second's, world, m/s."""
-        return (self._point_velocity(row.a, row.arm_a, row.inv_a)
-                - self._point_velocity(row.b, row.arm_b, row.inv_b))
+        sizes = np.array([self._contacts.size(c.first) for c in contacts])
+        warm_start(pairs, points, sizes, normal, friction, h, warm["pairs"].astype(np.int64).reshape(-1, 2),
+                   warm["points"].reshape(-1, 3), warm["normal_n"], warm["tangent_n"].reshape(-1, 3),
+                   normal_total, tangent_total)
+        velocity = np.array([b.velocity for b in bodies], dtype=float).reshape(-1, 3)
+        angular_momentum = np.array([b.angular_momentum for b in bodies], dtype=float).reshape(-1, 3)
+        solve_contacts(first, second, arm_first, arm_second, normal, stiffness * depth * h, damping * h, friction,
+                       normal_total, tangent_total, 1.0 / mass,
+                       np.array([b.translation_free for b in bodies], dtype=float).reshape(-1, 3),
+                       np.array([b.rotation_free for b in bodies], dtype=float).reshape(-1, 3),
+                       np.array([b.inverse_inertia() for b in bodies]).reshape(-1, 3, 3),
+                       velocity, angular_momentum, received, received_angular,
+                       self.contact_iterations, self.contact_tolerance)
+        for index in set(first.tolist()) | set(second[~static].tolist()):
+            bodies[index].velocity = velocity[index]
+            bodies[index].angular_momentum = angular_momentum[index]
+        self._warm = {"pairs": pairs, "points": points, "normal_n": normal_total / h, "tangent_n": tangent_total / h}
+        return received, received_angular
 
     def _drift(self, body: _Body, dt: float) -> None:
         body.position = body.position + dt * body.velocity
@@ -543,17 +438,6 @@ def _contact_parts(mesh) -> tuple[list, str]:
     return [mesh.convex_hull], "convex hull of a concave mesh (its hollows are filled for contact)"
 
 
-def _within_friction_cone(tangent: np.ndarray, limit: float) -> np.ndarray:
-    """A tangential impulse cut back to at most limit = mu x the normal impulse."""
-    norm = float(np.linalg.norm(tangent))
-    return tangent * (limit / norm) if norm > limit else tangent
-
-
 def _no_warm_start() -> dict[str, np.ndarray]:
     return {"pairs": np.zeros((0, 2), dtype=int), "points": np.zeros((0, 3)),
             "normal_n": np.zeros(0), "tangent_n": np.zeros((0, 3))}
-
-
-def _cross(a, b) -> np.ndarray:
-    """a x b for two 3-vectors (np.cross costs ten times as much on one pair)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])

@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 try:
     import fcl
@@ -194,13 +195,10 @@ def _clipped_patch(one: _Hull, one_placed, two: _Hull, two_placed, normal: np.nd
     vertices, normals, offsets = reference_placed
     face_normal = normals[face]
     corners = vertices[reference.polygons[face]]
-    patch = incident_polygon
-    for k in range(len(corners)):
-        side = np.cross(corners[(k + 1) % len(corners)] - corners[k], face_normal)   # outward
-        side /= np.linalg.norm(side)
-        patch = _clip(patch, side, float(side @ corners[k]))
-        if len(patch) == 0:
-            return patch, np.zeros(0), face_normal
+    patch = clip_to_face(np.ascontiguousarray(incident_polygon, dtype=float),
+                         np.ascontiguousarray(corners, dtype=float), np.ascontiguousarray(face_normal, dtype=float))
+    if len(patch) == 0:
+        return patch, np.zeros(0), face_normal
     depths = offsets[face] - patch @ face_normal
     below = depths > 0
     patch, depths = patch[below], depths[below]
@@ -209,18 +207,42 @@ def _clipped_patch(one: _Hull, one_placed, two: _Hull, two_placed, normal: np.nd
     return patch[keep] + 0.5 * depths[keep, None] * face_normal, depths[keep], sign * face_normal
 
 
-def _clip(polygon: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
-    """The part of a polygon (ordered points) with normal . x <= offset (Sutherland-Hodgman)."""
-    kept = []
-    count = len(polygon)
+@njit(cache=True)
+def clip_to_face(polygon, corners, face_normal):
+    """The part of a polygon (P, 3), its points in order, inside the side
+    planes of the reference face `corners` (K, 3), in order around its
+    outward `face_normal` (Sutherland-Hodgman, one side plane at a time)."""
+    patch = polygon
+    count = corners.shape[0]
+    for k in range(count):
+        edge = corners[(k + 1) % count] - corners[k]
+        side = np.array([edge[1] * face_normal[2] - edge[2] * face_normal[1],        # edge x normal: outward
+                         edge[2] * face_normal[0] - edge[0] * face_normal[2],
+                         edge[0] * face_normal[1] - edge[1] * face_normal[0]])
+        side /= np.sqrt(side[0] ** 2 + side[1] ** 2 + side[2] ** 2)
+        patch = _clip(patch, side, side[0] * corners[k, 0] + side[1] * corners[k, 1] + side[2] * corners[k, 2])
+        if patch.shape[0] == 0:
+            break
+    return patch
+
+
+@njit(cache=True)
+def _clip(polygon, normal, offset):
+    """The part of a polygon (ordered points) with normal . x <= offset."""
+    count = polygon.shape[0]
+    kept = np.empty((2 * count, 3))
+    found = 0
     for k in range(count):
         here, there = polygon[k], polygon[(k + 1) % count]
-        a, b = normal @ here - offset, normal @ there - offset
+        a = normal[0] * here[0] + normal[1] * here[1] + normal[2] * here[2] - offset
+        b = normal[0] * there[0] + normal[1] * there[1] + normal[2] * there[2] - offset
         if a <= 0:
-            kept.append(here)
+            kept[found] = here
+            found += 1
         if (a < 0 < b) or (b < 0 < a):
-            kept.append(here + (a / (a - b)) * (there - here))
-    return np.array(kept).reshape(-1, 3)
+            kept[found] = here + (a / (a - b)) * (there - here)
+            found += 1
+    return kept[:found].copy()
 
 
 def _four_points(points: np.ndarray, depths: np.ndarray) -> np.ndarray:
