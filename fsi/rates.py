@@ -383,8 +383,9 @@ def pair_rates(position, velocity, density, mass, kind,
     """Adds each pair with fluid in it of one pass of tasks
     (FluidRates._passes) once, into both particles' rows: a task's particles
     take their neighbours later in the cell order within the task's partner
-    range: from the later half of their cells, or, where partners is given
-    (a fsi.pair_list.PairList built on this grid), from their rows of it.
+    range: from the later half of their cells, or, where partners is given,
+    from their rows of a fsi.pair_list.PairList (`order` then the list's
+    own, and the grid's arrays unused).
     partners, laminar_nu and diffusion_id are None where unused, and the
     loop is compiled without them; y_axis is None in a 2D run, whose
     particles all lie at y = 0 with no y velocity, and the loop is compiled
