@@ -51,7 +51,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
+import math
+
 import numpy as np
+from numba import njit
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
@@ -75,6 +78,11 @@ class _Body:
     # inverse_inertia() of the orientation array it was computed for
     _inverse_for: np.ndarray | None = field(default=None, repr=False, compare=False)
     _inverse: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def principal_orientation(self) -> np.ndarray:
+        """The quaternion (wxyz) of the principal frame in the body frame."""
+        return from_matrix(self.principal_axes)
 
     @cached_property
     def translation_free(self) -> np.ndarray:
@@ -375,22 +383,47 @@ class BuiltinAdapter:
 
     def _free_rotation(self, body: _Body, dt: float) -> np.ndarray:
         """Torque-free flow over dt with L fixed in the world, by body-axis splitting."""
-        axes = body.principal_axes
-        # orientation of the principal frame: world <- principal
-        q_axes = from_matrix(axes)
+        q_axes = body.principal_orientation
         q = multiply(body.orientation, q_axes)
         # angular momentum in the principal frame
         pi = to_matrix(q).T @ body.angular_momentum
-        moments = body.principal_moments
-        for axis, fraction in ((0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)):
-            angle = fraction * dt * pi[axis] / moments[axis]
-            rotation_vector = np.zeros(3)
-            rotation_vector[axis] = angle
-            step = from_rotation_vector(rotation_vector)
-            q = multiply(q, step)                      # turn about the body axis
-            pi = to_matrix(step).T @ pi                # L fixed in the world turns the other way in the body
-        q = normalised(q)
+        q = normalised(_principal_splitting(q, pi, body.principal_moments, dt))
         return normalised(multiply(q, conjugate(q_axes)))
+
+
+@njit(cache=True)
+def _principal_splitting(q, pi, moments, dt):
+    """The orientation of the principal frame q (wxyz) after the torque-free
+    flow over dt, as x(dt/2) y(dt/2) z(dt) y(dt/2) x(dt/2): each an exact
+    turn about one principal axis by dt L_k / I_k, which turns pi, the
+    angular momentum in the principal frame, the other way (L is fixed in
+    the world). Compiled: five small turns, each a handful of products."""
+    q = q.copy()
+    pi = pi.copy()
+    for stage in range(5):
+        axis = (0, 1, 2, 1, 0)[stage]
+        angle = (1.0 if stage == 2 else 0.5) * dt * pi[axis] / moments[axis]
+        half_cos = math.cos(0.5 * angle)
+        half_sin = math.sin(0.5 * angle)
+        # q <- q (cos, sin e_axis): the Hamilton product with a turn about the body axis
+        w, x, y, z = q[0], q[1], q[2], q[3]
+        if axis == 0:
+            q[:] = (w * half_cos - x * half_sin, x * half_cos + w * half_sin,
+                    y * half_cos + z * half_sin, z * half_cos - y * half_sin)
+        elif axis == 1:
+            q[:] = (w * half_cos - y * half_sin, x * half_cos - z * half_sin,
+                    y * half_cos + w * half_sin, z * half_cos + x * half_sin)
+        else:
+            q[:] = (w * half_cos - z * half_sin, x * half_cos + y * half_sin,
+                    y * half_cos - x * half_sin, z * half_cos + w * half_sin)
+        # pi <- R(turn)^T pi, R's entries from the half angle as the quaternion's matrix has them
+        c = 1.0 - 2.0 * half_sin * half_sin
+        s = 2.0 * half_sin * half_cos
+        first, second = (1, 2) if axis == 0 else ((2, 0) if axis == 1 else (0, 1))
+        a, b = pi[first], pi[second]
+        pi[first] = c * a + s * b
+        pi[second] = -s * a + c * b
+    return q
 
 
 def _impact_restitution(zeta: float, step: float) -> float:
