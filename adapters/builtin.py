@@ -48,10 +48,9 @@ friction and restitution, two bodies the products of theirs.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
-
-import math
 
 import numpy as np
 from numba import njit
@@ -330,18 +329,22 @@ class BuiltinAdapter:
         points = np.array([c.point for c in contacts], dtype=float).reshape(count, 3)
         normal = np.array([c.normal for c in contacts], dtype=float).reshape(count, 3)
         depth = np.array([c.depth for c in contacts], dtype=float)
-        mass = np.array([b.spec.mass.mass_kg for b in bodies])
         position = np.array([b.position for b in bodies], dtype=float).reshape(-1, 3)
         first, second = pairs[:, 0], pairs[:, 1]
         static = second < 0
         arm_first = points - position[first]
         arm_second = np.where(static[:, None], 0.0, points - position[second])
-        reduced = 1.0 / (1.0 / mass[first] + np.where(static, 0.0, 1.0 / mass[np.maximum(second, 0)]))
+
+        def per_pair(values, static_value):
+            """A body property of each contact's first and second body (static geometry's is static_value)."""
+            values = np.asarray(values, dtype=float)
+            return values[first], np.where(static, static_value, values[np.maximum(second, 0)])
+        inverse_mass = np.array([1.0 / b.spec.mass.mass_kg for b in bodies])
+        inverse_mass_first, inverse_mass_second = per_pair(inverse_mass, 0.0)
+        reduced = 1.0 / (inverse_mass_first + inverse_mass_second)
         # Bullet's rule, so that both backends combine alike: walls count as 1
-        restitution = np.array([bodies[c.first].spec.restitution * (bodies[c.second].spec.restitution
-                                                                   if c.second is not None else 1.0) for c in contacts])
-        friction = np.array([bodies[c.first].spec.friction * (bodies[c.second].spec.friction
-                                                             if c.second is not None else 1.0) for c in contacts])
+        restitution = np.prod(per_pair([b.spec.restitution for b in bodies], 1.0), axis=0)
+        friction = np.prod(per_pair([b.spec.friction for b in bodies], 1.0), axis=0)
         omega = 2 * np.pi / self.contact_time_s
         zeta = np.array([damping_ratio_for_restitution(e, h * omega) for e in restitution])
         # a fixed share per contact point: a share that followed the number of
@@ -359,7 +362,7 @@ class BuiltinAdapter:
         velocity = np.array([b.velocity for b in bodies], dtype=float).reshape(-1, 3)
         angular_momentum = np.array([b.angular_momentum for b in bodies], dtype=float).reshape(-1, 3)
         solve_contacts(first, second, arm_first, arm_second, normal, stiffness * depth * h, damping * h, friction,
-                       normal_total, tangent_total, 1.0 / mass,
+                       normal_total, tangent_total, inverse_mass,
                        np.array([b.translation_free for b in bodies], dtype=float).reshape(-1, 3),
                        np.array([b.rotation_free for b in bodies], dtype=float).reshape(-1, 3),
                        np.array([b.inverse_inertia() for b in bodies]).reshape(-1, 3, 3),
