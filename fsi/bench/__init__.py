@@ -141,11 +141,17 @@ def default_steps(name: str, size: str) -> int:
 
 def run_benchmarks(cases=("dambreak2d", "dambreak3d"), sizes=("small", "medium", "large"), threads=(1, 2),
                    progress=None, repeats: int = 1) -> list[dict]:
-    """One subprocess per (case, size, threads) and repeat; `progress(result)`
-    after each. With repeats > 1 the measurements run in interleaved rounds
-    (every case, size and thread count once per round), so that a slow spell
-    of a shared machine falls on all sizes alike rather than on one, and each
-    row keeps its fastest repeat (see best_of_repeats)."""
+    """One subprocess per (case, size, threads) and repeat, after one per
+    case that only fills the compile cache; `progress(result)` after each.
+    With repeats > 1 the measurements run in interleaved rounds (every case,
+    size and thread count once per round), so that a slow spell of a shared
+    machine falls on all sizes alike rather than on one, and each row keeps
+    its fastest repeat (see best_of_repeats)."""
+    for name in cases:
+        # compile into Numba's cache first, in a process of its own: a measuring process that
+        # compiled would keep LLVM's memory (about 40 B per particle at 1e6 particles)
+        subprocess.run([sys.executable, "-m", "fsi.bench", name, "small", str(threads[0]), "1"],
+                       check=True, capture_output=True)
     measurements = []
     for _ in range(repeats):
         for name in cases:
