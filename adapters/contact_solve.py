@@ -44,7 +44,7 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
         change = 0.0
         for c in range(count):
             # the spring-dashpot J = k d h - c h v_n, v_n after every impulse so far (J >= 0)
-            approach = _dot(_relative_velocity(c, first, second, arm_first, arm_second, inverse_inertia, velocity,
+            approach = dot(_relative_velocity(c, first, second, arm_first, arm_second, inverse_inertia, velocity,
                                                  angular_momentum), normal[c])
             total = (spring_impulse[c] - damping_h[c] * approach + damping_h[c] * along_normal[c] * normal_total[c]) \
                 / (1.0 + damping_h[c] * along_normal[c])
@@ -57,8 +57,8 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
             # Coulomb: remove the sliding velocity at the point, within mu x the normal impulse
             relative = _relative_velocity(c, first, second, arm_first, arm_second, inverse_inertia, velocity,
                                           angular_momentum)
-            sliding = relative - _dot(relative, normal[c]) * normal[c]
-            speed = math.sqrt(_dot(sliding, sliding))
+            sliding = relative - dot(relative, normal[c]) * normal[c]
+            speed = math.sqrt(dot(sliding, sliding))
             target = tangent_total[c].copy()
             if speed > 1e-12:
                 direction = sliding / speed
@@ -73,7 +73,7 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
             tangent_total[c] = target
             _exchange(c, step_tangent, first, second, arm_first, arm_second, inverse_mass, translation_free,
                       rotation_free, velocity, angular_momentum, received, received_angular)
-            change = max(change, math.sqrt(_dot(step_tangent, step_tangent)))
+            change = max(change, math.sqrt(dot(step_tangent, step_tangent)))
         if change <= tolerance * normal_total.max():
             break
 
@@ -93,14 +93,14 @@ def warm_start(pairs, points, sizes, normal, friction, h, warm_pairs, warm_point
             if warm_pairs[w, 0] != pairs[c, 0] or warm_pairs[w, 1] != pairs[c, 1]:
                 continue
             gap = warm_points[w] - points[c]
-            d = math.sqrt(_dot(gap, gap))
+            d = math.sqrt(dot(gap, gap))
             if d < distance:
                 nearest, distance = w, d
         if nearest < 0 or distance > 0.05 * sizes[c]:
             continue
         total = max(0.0, warm_normal_n[nearest]) * h
         tangent = warm_tangent_n[nearest] * h
-        tangent = tangent - _dot(tangent, normal[c]) * normal[c]
+        tangent = tangent - dot(tangent, normal[c]) * normal[c]
         normal_total[c] = total
         tangent_total[c] = within_friction_cone(tangent, friction[c] * total)
 
@@ -108,23 +108,25 @@ def warm_start(pairs, points, sizes, normal, friction, h, warm_pairs, warm_point
 @njit(cache=True)
 def within_friction_cone(tangent, limit):
     """A tangential impulse cut back to at most limit = mu x the normal impulse."""
-    norm = math.sqrt(_dot(tangent, tangent))
+    norm = math.sqrt(dot(tangent, tangent))
     return tangent * (limit / norm) if norm > limit else tangent
 
 
 @njit(cache=True)
-def _dot(a, b):
+def dot(a, b):
+    """a . b for two 3-vectors (np.dot would call BLAS for three numbers)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @njit(cache=True)
 def _times(matrix, vector):
     """matrix (3, 3) times vector (3,), without a BLAS call for three numbers."""
-    return np.array([_dot(matrix[0], vector), _dot(matrix[1], vector), _dot(matrix[2], vector)])
+    return np.array([dot(matrix[0], vector), dot(matrix[1], vector), dot(matrix[2], vector)])
 
 
 @njit(cache=True)
-def _cross(a, b):
+def cross(a, b):
+    """a x b for two 3-vectors."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
@@ -132,7 +134,7 @@ def _cross(a, b):
 def _point_velocity(body, arm, inverse_inertia, velocity, angular_momentum):
     if body < 0:
         return np.zeros(3)
-    return velocity[body] + _cross(_times(inverse_inertia[body], angular_momentum[body]), arm)
+    return velocity[body] + cross(_times(inverse_inertia[body], angular_momentum[body]), arm)
 
 
 @njit(cache=True)
@@ -147,9 +149,9 @@ def _inverse_mass_along(body, arm, direction, inverse_mass, translation_free, in
     """The body's inverse effective mass at the point along `direction` (0 for static geometry)."""
     if body < 0:
         return 0.0
-    moment = _cross(arm, direction)
-    return (_dot(direction, translation_free[body] * direction) * inverse_mass[body]
-            + _dot(moment, _times(inverse_inertia[body], moment)))
+    moment = cross(arm, direction)
+    return (dot(direction, translation_free[body] * direction) * inverse_mass[body]
+            + dot(moment, _times(inverse_inertia[body], moment)))
 
 
 @njit(cache=True)
@@ -157,14 +159,14 @@ def _exchange(c, impulse, first, second, arm_first, arm_second, inverse_mass, tr
               velocity, angular_momentum, received, received_angular):
     """+impulse on the first body at the contact, -impulse on the second; tallied."""
     a = first[c]
-    turn = _cross(arm_first[c], impulse)
+    turn = cross(arm_first[c], impulse)
     velocity[a] += translation_free[a] * impulse * inverse_mass[a]
     angular_momentum[a] += rotation_free[a] * turn
     received[a] += impulse
     received_angular[a] += turn
     b = second[c]
     if b >= 0:
-        turn = _cross(arm_second[c], impulse)
+        turn = cross(arm_second[c], impulse)
         velocity[b] -= translation_free[b] * impulse * inverse_mass[b]
         angular_momentum[b] -= rotation_free[b] * turn
         received[b] -= impulse

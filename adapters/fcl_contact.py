@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .contact_solve import cross, dot
+
 try:
     import fcl
 except ImportError as error:     # pragma: no cover - python-fcl is a dependency
@@ -215,12 +217,9 @@ def clip_to_face(polygon, corners, face_normal):
     patch = polygon
     count = corners.shape[0]
     for k in range(count):
-        edge = corners[(k + 1) % count] - corners[k]
-        side = np.array([edge[1] * face_normal[2] - edge[2] * face_normal[1],        # edge x normal: outward
-                         edge[2] * face_normal[0] - edge[0] * face_normal[2],
-                         edge[0] * face_normal[1] - edge[1] * face_normal[0]])
-        side /= np.sqrt(side[0] ** 2 + side[1] ** 2 + side[2] ** 2)
-        patch = _clip(patch, side, side[0] * corners[k, 0] + side[1] * corners[k, 1] + side[2] * corners[k, 2])
+        side = cross(corners[(k + 1) % count] - corners[k], face_normal)       # outward
+        side /= np.sqrt(dot(side, side))
+        patch = _clip(patch, side, dot(side, corners[k]))
         if patch.shape[0] == 0:
             break
     return patch
@@ -234,8 +233,8 @@ def _clip(polygon, normal, offset):
     found = 0
     for k in range(count):
         here, there = polygon[k], polygon[(k + 1) % count]
-        a = normal[0] * here[0] + normal[1] * here[1] + normal[2] * here[2] - offset
-        b = normal[0] * there[0] + normal[1] * there[1] + normal[2] * there[2] - offset
+        a = dot(normal, here) - offset
+        b = dot(normal, there) - offset
         if a <= 0:
             kept[found] = here
             found += 1
