@@ -171,6 +171,9 @@ class FluidRates:
             parameters.dim == 2 if pair_list is None else pair_list) else None
         self._list_passes: list[np.ndarray] = []   # the tasks over the pair list's grid, found with it
         self._all_awake = np.ones(1, dtype=np.bool_)
+        self._awake_for: ParticleState | None = None   # the state, and its (row_revision, count, awake
+        self._awake_key: tuple | None = None            # bytes), that _awake_indices were found for
+        self._awake_indices = np.zeros(0, dtype=np.int64)
         self._gravity = np.asarray(self.constants.gravity, dtype=np.float64)
         # None where a term is off: Numba compiles the pair loop without it (each 5-10 % of the loop)
         self._laminar_nu = self.constants.laminar_nu if self.constants.laminar_nu > 0.0 else None
@@ -206,7 +209,7 @@ class FluidRates:
                 c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
         if len(r.contact_acceleration):
             contact_rates(
-                awake_body_particles(state.kind, state.group, awake), state.position, state.velocity, state.density,
+                self._awake_body_particles(state, awake), state.position, state.velocity, state.density,
                 state.mass, state.kind, state.group, cells.cell_start, cells.order, cells.cell_of,
                 cells.shape, cells.reach, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
                 c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate, r.signal_speed, r.contact_acceleration)
@@ -220,6 +223,16 @@ class FluidRates:
                 1.0 / c.h, c.support, c.alpha_d, c.kernel_id, self._shifting_coefficient_h, self._surface_divergence,
                 r.shifting_velocity, r.position_divergence)
         return r
+
+    def _awake_body_particles(self, state: ParticleState, awake: np.ndarray) -> np.ndarray:
+        """awake_body_particles, kept while the state's rows and the awake
+        set stay the same (bodies wake and sleep seldom; the scan is two
+        passes over every particle)."""
+        key = (state.row_revision, state.count, awake.tobytes())
+        if self._awake_for is not state or self._awake_key != key:
+            self._awake_indices = awake_body_particles(state.kind, state.group, awake)
+            self._awake_for, self._awake_key = state, key
+        return self._awake_indices
 
     def restore_pair_list(self, state: ParticleState, position_at_build: np.ndarray, cells: CellList) -> None:
         """The pair list a checkpointed run had, from the positions it was
