@@ -161,7 +161,7 @@ class BodyCoupling:
         self.last_torques = np.zeros((len(self.specs), 3))
         self.last_contact_forces = np.zeros((len(self.specs), 3))
         self.last_contact_torques = np.zeros((len(self.specs), 3))
-        self._indexed: tuple | None = None    # (state, its row_revision) the index below was built from
+        self._indexed: tuple | None = None    # the rows_mark of the state the index below was built from
         self._members: dict[tuple[int, int], np.ndarray] = {}
         #: (B,) bool: whether each body takes part (False while asleep until wet)
         self.awake = np.array([not s.asleep_until_wet for s in self.specs], dtype=bool)
@@ -179,14 +179,14 @@ class BodyCoupling:
     def _group_members(self, state: ParticleState) -> dict[tuple[int, int], np.ndarray]:
         """(kind, group) -> particle indices; rebuilt only when the particles
         have been reordered or removed, or the state replaced."""
-        if self._indexed is None or self._indexed[0] is not state or self._indexed[1] != state.row_revision:
+        if not state.same_rows(self._indexed):
             self._members = {}
             for kind in (ParticleKind.MOVING_BOUNDARY, ParticleKind.BODY_BOUNDARY):
                 rigid = np.flatnonzero(state.kind == kind)
                 groups = state.group[rigid]
                 for group in np.unique(groups):
                     self._members[(int(kind), int(group))] = rigid[groups == group]
-            self._indexed = (state, state.row_revision)
+            self._indexed = state.rows_mark()
         return self._members
 
     @property

@@ -57,13 +57,13 @@ class PairList:
         self.reach = 0
         self.builds = 0                                 # how often the list was found anew
         self.position_at_build = np.zeros((0, 3))
-        self._built_for: tuple | None = None            # (state, its row_revision) the list holds rows of
+        self._built_for: tuple | None = None            # the rows_mark of the state the list holds rows of
 
     def stale(self, state: ParticleState) -> bool:
         """Whether the list may miss a pair of `state`: no list yet, the
         state's rows renumbered (a re-sort, particles removed) or another
         state, or a particle moved more than skin / 2 since the last build."""
-        if not (self.built_for(state) and len(self.counts) == state.count):
+        if not self.built_for(state):
             return True
         return largest_displacement(state.position, self.position_at_build) > 0.5 * self.skin_m
 
@@ -96,12 +96,12 @@ class PairList:
             fill_pairs(*arguments, self.partners, self.counts)
         self.order[:] = cells.order
         self.position_at_build[:] = position
-        self._built_for = (state, state.row_revision)
+        self._built_for = state.rows_mark()
         self.builds += 1
 
     def built_for(self, state: ParticleState) -> bool:
         """Whether the list holds rows of `state` as its rows are numbered now."""
-        return self._built_for is not None and self._built_for[0] is state and self._built_for[1] == state.row_revision
+        return state.same_rows(self._built_for)
 
 
 @njit(cache=True, parallel=True)

@@ -117,6 +117,16 @@ class ParticleState:
     def _arrays(self):
         return [(f.name, getattr(self, f.name)) for f in fields(self)]
 
+    def rows_mark(self) -> tuple:
+        """A mark of this state's rows as they are numbered now, for an index
+        built from them (kept with the index: it holds the state)."""
+        return self, self.row_revision
+
+    def same_rows(self, mark: tuple | None) -> bool:
+        """Whether `mark` (rows_mark) is this state's, with its rows numbered
+        as they were then: no permute or keep since, so an index built then holds."""
+        return mark is not None and mark[0] is self and mark[1] == self.row_revision
+
     def permute(self, order: np.ndarray) -> None:
         """Row i becomes row order[i] of every per-particle array (the
         optional ones left empty stay empty). A full permutation is applied in

@@ -171,8 +171,8 @@ class FluidRates:
             parameters.dim == 2 if pair_list is None else pair_list) else None
         self._list_passes: list[np.ndarray] = []   # the tasks over the pair list's grid, found with it
         self._all_awake = np.ones(1, dtype=np.bool_)
-        self._awake_for: ParticleState | None = None   # the state, and its (row_revision, count, awake
-        self._awake_key: tuple | None = None            # bytes), that _awake_indices were found for
+        self._awake_rows: tuple | None = None      # the rows_mark and the awake set _awake_indices were found for
+        self._awake_bytes = b""
         self._awake_indices = np.zeros(0, dtype=np.int64)
         self._gravity = np.asarray(self.constants.gravity, dtype=np.float64)
         # None where a term is off: Numba compiles the pair loop without it (each 5-10 % of the loop)
@@ -228,10 +228,10 @@ class FluidRates:
         """awake_body_particles, kept while the state's rows and the awake
         set stay the same (bodies wake and sleep seldom; the scan is two
         passes over every particle)."""
-        key = (state.row_revision, state.count, awake.tobytes())
-        if self._awake_for is not state or self._awake_key != key:
+        awake_bytes = awake.tobytes()
+        if not state.same_rows(self._awake_rows) or self._awake_bytes != awake_bytes:
             self._awake_indices = awake_body_particles(state.kind, state.group, awake)
-            self._awake_for, self._awake_key = state, key
+            self._awake_rows, self._awake_bytes = state.rows_mark(), awake_bytes
         return self._awake_indices
 
     def restore_pair_list(self, state: ParticleState, position_at_build: np.ndarray, cells: CellList) -> None:
