@@ -33,10 +33,8 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
     count = first.shape[0]
     along_normal = np.empty(count)
     for c in range(count):
-        along_normal[c] = (_inverse_mass_along(first[c], arm_first[c], normal[c], inverse_mass, translation_free,
-                                               inverse_inertia)
-                           + _inverse_mass_along(second[c], arm_second[c], normal[c], inverse_mass,
-                                                 translation_free, inverse_inertia))
+        along_normal[c] = _contact_inverse_mass(c, normal[c], first, second, arm_first, arm_second, inverse_mass,
+                                                translation_free, inverse_inertia)
         _exchange(c, normal_total[c] * normal[c] + tangent_total[c], first, second, arm_first, arm_second,
                   inverse_mass, translation_free, rotation_free, velocity, angular_momentum, received,
                   received_angular)
@@ -45,7 +43,7 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
         for c in range(count):
             # the spring-dashpot J = k d h - c h v_n, v_n after every impulse so far (J >= 0)
             approach = dot(_relative_velocity(c, first, second, arm_first, arm_second, inverse_inertia, velocity,
-                                                 angular_momentum), normal[c])
+                                              angular_momentum), normal[c])
             total = (spring_impulse[c] - damping_h[c] * approach + damping_h[c] * along_normal[c] * normal_total[c]) \
                 / (1.0 + damping_h[c] * along_normal[c])
             total = max(0.0, total)
@@ -62,10 +60,8 @@ def solve_contacts(first, second, arm_first, arm_second, normal, spring_impulse,
             target = tangent_total[c].copy()
             if speed > 1e-12:
                 direction = sliding / speed
-                inverse = (_inverse_mass_along(first[c], arm_first[c], direction, inverse_mass, translation_free,
-                                               inverse_inertia)
-                           + _inverse_mass_along(second[c], arm_second[c], direction, inverse_mass,
-                                                 translation_free, inverse_inertia))
+                inverse = _contact_inverse_mass(c, direction, first, second, arm_first, arm_second, inverse_mass,
+                                                translation_free, inverse_inertia)
                 if inverse > 0:
                     target = target - direction * (speed / inverse)
             target = within_friction_cone(target, friction[c] * normal_total[c])
@@ -142,6 +138,15 @@ def _relative_velocity(c, first, second, arm_first, arm_second, inverse_inertia,
     """Velocity of the first body's point over the second's."""
     return (_point_velocity(first[c], arm_first[c], inverse_inertia, velocity, angular_momentum)
             - _point_velocity(second[c], arm_second[c], inverse_inertia, velocity, angular_momentum))
+
+
+@njit(cache=True)
+def _contact_inverse_mass(c, direction, first, second, arm_first, arm_second, inverse_mass, translation_free,
+                          inverse_inertia):
+    """Contact c's inverse effective mass along `direction`: both bodies' at the point."""
+    return (_inverse_mass_along(first[c], arm_first[c], direction, inverse_mass, translation_free, inverse_inertia)
+            + _inverse_mass_along(second[c], arm_second[c], direction, inverse_mass, translation_free,
+                                  inverse_inertia))
 
 
 @njit(cache=True)
