@@ -6,6 +6,9 @@ any row are one contiguous run of `order`.
 Building is O(N); the pair loops then visit 2 reach + 1 rows in 2D and
 (2 reach + 1)^2 in 3D. Finer cells check fewer candidates beyond the support
 (3D: 125 h^3 instead of 216 h^3 around each particle) for more, shorter rows.
+The hot loops cut each row to the cells the particle's sphere reaches
+(clipped_row_range): in 3D cells of h that drops another third of the
+candidates, with the same pairs in the same order.
 A brute-force O(N^2) reference is kept for the tests.
 """
 from __future__ import annotations
@@ -151,6 +154,13 @@ def _counting_sort(cell_of, kind, cell_start, order, fluid_count):
 def row_range(cell_start, shape, cell, dy, dz, reach):
     """Start and end in `order` of cells (x-reach..x+reach, y+dy, z+dz)
     around `cell`; an empty range where the row falls outside the grid."""
+    return cells_range(cell_start, shape, cell, dy, dz, -reach, reach)
+
+
+@njit(cache=True, inline="always")
+def cells_range(cell_start, shape, cell, dy, dz, low, high):
+    """Start and end in `order` of cells (x+low..x+high, y+dy, z+dz)
+    around `cell`, cut to the grid; an empty range where nothing is left."""
     nx = shape[0]
     ny = shape[1]
     ix = cell % nx
@@ -158,12 +168,43 @@ def row_range(cell_start, shape, cell, dy, dz, reach):
     iz = cell // (nx * ny)
     jy = iy + dy
     jz = iz + dz
-    if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2]:
+    first_x = max(ix + low, 0)
+    last_x = min(ix + high, nx - 1)
+    if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2] or first_x > last_x:
         return 0, 0
     row = nx * (jy + ny * jz)
-    first = row + max(ix - reach, 0)
-    last = row + min(ix + reach, nx - 1)
-    return cell_start[first], cell_start[last + 1]
+    return cell_start[row + first_x], cell_start[row + last_x + 1]
+
+
+@njit(cache=True, inline="always")
+def offset_in_cell(x, y, z, origin, inverse_cell_size, shape, cell):
+    """Where a point lies in its cell, in cell edges from the cell's lower
+    corner (each 0..1 for a point binned into that cell)."""
+    nx = shape[0]
+    ny = shape[1]
+    return ((x - origin[0]) * inverse_cell_size - cell % nx,
+            (y - origin[1]) * inverse_cell_size - (cell // nx) % ny,
+            (z - origin[2]) * inverse_cell_size - cell // (nx * ny))
+
+
+@njit(cache=True, inline="always")
+def clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy, dz, reach, radius_cells):
+    """row_range, cut to the cells of the row that a sphere of radius_cells
+    (in cell edges) about a point at offset_* in `cell` (offset_in_cell)
+    reaches: the row's cells lie gap_y and gap_z away from the point, so only
+    the point's x +- sqrt(radius^2 - gap_y^2 - gap_z^2) can hold a neighbour.
+    In 3D cells of h this leaves about two thirds of the candidates of whole
+    rows (fewer distance tests beyond the support); an empty range where the
+    row lies beyond the radius."""
+    gap_y = max(dy - offset_y, offset_y - dy - 1.0, 0.0)
+    gap_z = max(dz - offset_z, offset_z - dz - 1.0, 0.0)
+    rest = radius_cells * radius_cells - gap_y * gap_y - gap_z * gap_z
+    if rest <= 0.0:
+        return 0, 0
+    half_width = math.sqrt(rest)
+    low = max(int(math.floor(offset_x - half_width)), -reach)
+    high = min(int(math.floor(offset_x + half_width)), reach)
+    return cells_range(cell_start, shape, cell, dy, dz, low, high)
 
 
 @njit(cache=True, inline="always")

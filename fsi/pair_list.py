@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import CellList, row_range
+from .neighbors import CellList, clipped_row_range, offset_in_cell
 from .particles import ParticleKind, ParticleState
 
 FLUID = int(ParticleKind.FLUID)
@@ -88,7 +88,7 @@ class PairList:
         if self.partners.shape[0] != n:
             self.partners = np.zeros((n, max(self.partners.shape[1], 1)), dtype=np.int32)
         arguments = (position, state.kind, cells.cell_start, cells.order, cells.cell_of, cells.shape,
-                     self.reach, radius)
+                     cells.origin, cells.cell_size, self.reach, radius)
         fill_pairs(*arguments, self.partners, self.counts)
         longest = int(self.counts.max()) if n else 0
         if longest > self.partners.shape[1]:          # rows cut short: room for the longest, and refill
@@ -105,20 +105,26 @@ class PairList:
 
 
 @njit(cache=True, parallel=True)
-def fill_pairs(position, kind, cell_start, order, cell_of, shape, reach, radius, partners, counts):
+def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_size, reach, radius, partners, counts):
     """Rows of PairList.partners and counts, from the later half of each
-    particle's cells (fsi.rates.pair_rates takes the same); a row longer than
-    partners' width is cut, its count kept."""
+    particle's cells (fsi.rates.pair_rates takes the same), each row of cells
+    cut to what the radius reaches; a row longer than partners' width is
+    cut, its count kept."""
     radius2 = radius * radius
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = radius * inverse_cell_size * (1.0 + 1e-9)        # the margin: rounding of the cell offsets
     width = partners.shape[1]
     reach_y = reach if shape[1] > 1 else 0
     for ka in prange(order.shape[0]):
         a = order[ka]
         fluid_a = kind[a] == FLUID
         found = 0
+        offset_x, offset_y, offset_z = offset_in_cell(position[a, 0], position[a, 1], position[a, 2], origin,
+                                                      inverse_cell_size, shape, cell_of[a])
         for dz in range(0, reach + 1):
             for dy in range(-reach_y if dz > 0 else 0, reach_y + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                               dy, dz, reach, radius_cells)
                 for k in range(max(start, ka + 1), end):
                     b = order[k]
                     if not (fluid_a or kind[b] == FLUID):

@@ -28,7 +28,7 @@ from numba import njit, prange
 
 from .config import DensityDiffusion, SPHParameters
 from .kernels import KERNEL_IDS, CUBIC_SPLINE, kernel_and_gradient, kernel_value, normalisation
-from .neighbors import CellList, near_fluid, row_range
+from .neighbors import CellList, clipped_row_range, near_fluid, offset_in_cell
 from .pair_list import PairList
 from .particles import ParticleKind, ParticleState
 from .terms import diffusion
@@ -203,23 +203,24 @@ class FluidRates:
         for tasks in passes:
             pair_rates(
                 state.position, state.velocity, state.density, state.mass, state.kind,
-                cells.cell_start, order, cells.cell_of, cells.shape, cells.reach, cells.fluid_count, tasks,
-                partners, partner_counts, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc, c.alpha_visc_wall,
-                self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id, c.delta_h_c0, c.rho0, c.tait_b, c.gamma,
-                c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
+                cells.cell_start, order, cells.cell_of, cells.shape, cells.reach, cells.origin, cells.cell_size,
+                cells.fluid_count, tasks, partners, partner_counts, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2,
+                c.alpha_visc, c.alpha_visc_wall, self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id,
+                c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
         if len(r.contact_acceleration):
             contact_rates(
                 self._awake_body_particles(state, awake), state.position, state.velocity, state.density,
                 state.mass, state.kind, state.group, cells.cell_start, cells.order, cells.cell_of,
-                cells.shape, cells.reach, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
-                c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate, r.signal_speed, r.contact_acceleration)
+                cells.shape, cells.reach, cells.origin, cells.cell_size, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
+                c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate, r.signal_speed,
+                r.contact_acceleration)
         finish_rates(state.kind, state.group, awake, state.density, cells.cell_of, cells.shape, cells.reach,
                      cells.fluid_count, c.rho0, c.c0, c.gamma, self._gravity, c.xsph_eps,
                      r.acceleration, r.xsph_velocity, r.signal_speed)
         if self.shifting:
             fill_shifting_velocity(
                 state.position, state.velocity, state.density, state.mass, state.kind,
-                cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach,
+                cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, cells.origin, cells.cell_size,
                 1.0 / c.h, c.support, c.alpha_d, c.kernel_id, self._shifting_coefficient_h, self._surface_divergence,
                 r.shifting_velocity, r.position_divergence)
         return r
@@ -389,8 +390,8 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind,
-               cell_start, order, cell_of, shape, reach, fluid_count, tasks, partners, partner_counts,
-               h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
+               cell_start, order, cell_of, shape, reach, origin, cell_size, fluid_count, tasks,
+               partners, partner_counts, h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
                acceleration, density_rate, xsph_sum, signal_speed):
     """Adds each pair with fluid in it of one pass of tasks
@@ -410,6 +411,8 @@ def pair_rates(position, velocity, density, mass, kind,
     row_width = 2 * reach_y + 1
     # the later half of a particle's cells: its own row on, in rows of x-neighbouring cells
     rows = 1 if partners is not None else (reach + 1) * row_width
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
     for t in prange(tasks.shape[0]):
         partner_from = tasks[t, 2]
         partner_end = tasks[t, 3]
@@ -424,6 +427,7 @@ def pair_rates(position, velocity, density, mass, kind,
             xa = position[a, 0]
             ya = position[a, 1]
             za = position[a, 2]
+            offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell_of[a])
             # single-precision state, double arithmetic (fsi.particles.ParticleState)
             vxa = float(velocity[a, 0])
             vya = float(velocity[a, 1])
@@ -450,7 +454,8 @@ def pair_rates(position, velocity, density, mass, kind,
                     dy = row % row_width - reach_y
                     if dz == 0 and dy < 0:
                         continue                              # earlier rows of its own layer
-                    start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+                    start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                                   dy, dz, reach, radius_cells)
                     # its own pairs only: with later particles, in the task's partner range
                     first = max(start, ka + 1, partner_from)
                     stop = min(end, partner_end)
@@ -547,8 +552,9 @@ def pair_rates(position, velocity, density, mass, kind,
 
 @njit(cache=True, parallel=True, fastmath=True)
 def contact_rates(awake_body_particles, position, velocity, density, mass, kind, group,
-                  cell_start, order, cell_of, shape, reach, h, support, alpha_d, kernel_id, eta2, alpha_contact,
-                  tensile_inverse_w_dp, rho0, tait_b, gamma, c0, density_rate, signal_speed, contact_acceleration):
+                  cell_start, order, cell_of, shape, reach, origin, cell_size, h, support, alpha_d, kernel_id, eta2,
+                  alpha_contact, tensile_inverse_w_dp, rho0, tait_b, gamma, c0, density_rate, signal_speed,
+                  contact_acceleration):
     """DBC contact of awake body particles with the walls and the other
     bodies, each body particle's own sum over all its cells (the wall feels
     no reaction; it does not move): the continuity, pressure and viscosity
@@ -558,11 +564,14 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
     support2 = support * support
     inverse_h = 1.0 / h
     reach_y = reach if shape[1] > 1 else 0
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
     for i in prange(awake_body_particles.shape[0]):
         a = awake_body_particles[i]
         xa = position[a, 0]
         ya = position[a, 1]
         za = position[a, 2]
+        offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell_of[a])
         vxa = float(velocity[a, 0])
         vya = float(velocity[a, 1])
         vza = float(velocity[a, 2])
@@ -577,7 +586,8 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
         mu_max = 0.0
         for dz in range(-reach, reach + 1):
             for dy in range(-reach_y, reach_y + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                               dy, dz, reach, radius_cells)
                 for k in range(start, end):
                     b = order[k]
                     if kind[b] == FLUID or (kind[b] == BODY and group[b] == group[a]):

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from fsi.neighbors import CellList, GridStorage, brute_force_neighbour_lists, neighbour_lists
+from fsi.neighbors import (CellList, GridStorage, brute_force_neighbour_lists, clipped_row_range, neighbour_lists,
+                           offset_in_cell, row_range)
 
 
 @pytest.mark.parametrize("reach", [1, 2, 3])
@@ -19,6 +20,46 @@ def test_cell_list_equals_brute_force(dim, reach):
     assert sum(len(x) for x in expected) > 10 * n      # a real test: many pairs
     for a in range(n):
         np.testing.assert_array_equal(found[a], expected[a])
+
+
+# the candidates kept, as a fraction of whole rows', geometry alone: 2D rows
+# of 3 cells of 2h lose little, the 3D loop's cells of h a third, the pair
+# list's wider radius on 2D cells of 2h almost half
+@pytest.mark.parametrize("dim, reach, radius_in_supports, kept_at_most",
+                         [(2, 1, 1.0, 0.95), (2, 2, 1.1, 0.65), (3, 2, 1.0, 0.75), (3, 3, 1.1, 0.5)])
+def test_a_row_cut_to_the_sphere_keeps_every_particle_within_the_radius_and_fewer_candidates(
+        dim, reach, radius_in_supports, kept_at_most):
+    """clipped_row_range against whole rows of cells: the pair loops (support
+    on cells of support / reach) and the pair list (support + skin) lose no
+    neighbour to the cut, from points inside the grid and off it (mDBC's
+    ghost nodes)."""
+    rng = np.random.default_rng(8)
+    extent = np.array([1.0, 0.7 if dim == 3 else 0.0, 0.4])
+    position = rng.uniform(0, 1, size=(3000, 3)) * extent
+    support = 0.09
+    cells = CellList.build(position, support, reach=reach)
+    radius = radius_in_supports * support
+    search = int(np.ceil(radius / cells.cell_size - 1e-9))
+    inverse = 1.0 / cells.cell_size
+    points = np.concatenate([position[:150], rng.uniform(-0.05, 1.05, size=(50, 3)) * extent])
+    whole = cut = 0
+    for point in points:
+        ijk = np.clip(np.floor((point - cells.origin) * inverse).astype(int), 0, cells.shape - 1)
+        cell = int(ijk[0] + cells.shape[0] * (ijk[1] + cells.shape[1] * ijk[2]))
+        offset = offset_in_cell(*point, cells.origin, inverse, cells.shape, cell)
+        for dz in range(-search, search + 1):
+            for dy in range(-search, search + 1):
+                start, end = row_range(cells.cell_start, cells.shape, cell, dy, dz, search)
+                first, stop = clipped_row_range(cells.cell_start, cells.shape, cell, *offset, dy, dz, search,
+                                                radius * inverse * (1 + 1e-9))
+                row = cells.order[start:end]
+                near = row[np.sum((position[row] - point) ** 2, axis=1) < radius ** 2]
+                if stop > first:
+                    assert start <= first and stop <= end
+                assert set(near) <= set(cells.order[first:stop])
+                whole += end - start
+                cut += max(stop - first, 0)
+    assert cut < kept_at_most * whole
 
 
 def test_cell_list_is_a_permutation_grouped_by_cell():

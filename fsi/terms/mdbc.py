@@ -43,7 +43,7 @@ from numba import njit, prange
 
 from ..config import ConfigError, MdbcSlip
 from ..kernels import gradient_factor, kernel_value
-from ..neighbors import cell_containing, row_range
+from ..neighbors import cell_containing, clipped_row_range, offset_in_cell
 from ..particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -88,6 +88,8 @@ def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
     """Overwrite the density of every boundary particle that has a ghost node,
     and with free_slip the velocity of the fixed ones (module docstring)."""
     support2 = 4.0 * h * h
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = 2.0 * h * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
     # the fit's unknowns are scaled by h so that the matrix is O(1)
     for k in prange(position.shape[0]):
         if kind[k] == FLUID:
@@ -102,6 +104,8 @@ def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
         ghost[1] = position[k, 1] + gy
         ghost[2] = position[k, 2] + gz
         cell = cell_containing(ghost[0], ghost[1], ghost[2], origin, cell_size, shape)
+        offset_x, offset_y, offset_z = offset_in_cell(ghost[0], ghost[1], ghost[2], origin, inverse_cell_size,
+                                                      shape, cell)
         matrix = np.zeros((4, 4))
         rhs = np.zeros(4)
         vx = 0.0              # sum V_a v_a W, for free slip
@@ -109,7 +113,8 @@ def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
         vz = 0.0
         for dz in range(-reach, reach + 1):
             for dy in range(-reach, reach + 1):
-                start, end = row_range(cell_start, shape, cell, dy, dz, reach)
+                start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
+                                               dy, dz, reach, radius_cells)
                 for n in range(start, end):
                     a = order[n]
                     if kind[a] != FLUID:

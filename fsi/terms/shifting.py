@@ -36,7 +36,7 @@ import math
 from numba import njit, prange
 
 from ..kernels import kernel_and_gradient
-from ..neighbors import row_range
+from ..neighbors import clipped_row_range, offset_in_cell
 from ..particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -48,13 +48,15 @@ FREE_SURFACE_DIVERGENCE = {2: 1.5, 3: 2.75}
 
 @njit(cache=True, parallel=True, fastmath=True)
 def fill_shifting_velocity(position, velocity, density, mass, kind, cell_start, order, cell_of, shape, reach,
-                           inverse_h, support, alpha_d, kernel_id, coefficient_h, surface_divergence,
+                           origin, cell_size, inverse_h, support, alpha_d, kernel_id, coefficient_h, surface_divergence,
                            shifting_velocity, position_divergence):
     """shifting_velocity (N, 3) [m/s]: -A h |v_a| grad C_a for fluid particles
     inside the fluid, 0 elsewhere; position_divergence (N,) [-]: div r_a for
     fluid particles (0 for boundary ones). coefficient_h = A h [m]."""
     support2 = support * support
     reach_y = reach if shape[1] > 1 else 0       # a 2D grid is one cell deep in y
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
     for a in prange(position.shape[0]):
         for d in range(3):
             shifting_velocity[a, d] = 0.0
@@ -64,13 +66,15 @@ def fill_shifting_velocity(position, velocity, density, mass, kind, cell_start, 
         xa = position[a, 0]
         ya = position[a, 1]
         za = position[a, 2]
+        offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell_of[a])
         gradient_x = 0.0
         gradient_y = 0.0
         gradient_z = 0.0
         divergence = 0.0
         for dz in range(-reach, reach + 1):
             for dy in range(-reach_y, reach_y + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                               dy, dz, reach, radius_cells)
                 for k in range(start, end):
                     b = order[k]
                     rx = xa - position[b, 0]
