@@ -203,7 +203,11 @@ def cmd_bench(args) -> int:
         raise ConfigError("--repeats takes a positive count")
     progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
                                                        file=sys.stderr, flush=True))
-    results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats)
+    try:
+        results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats)
+    except RuntimeError as error:          # a measuring process failed: its own error, not this traceback
+        print(f"fsi bench: error: {error}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps(summary(results) if args.summary else results))
         return 0
@@ -212,7 +216,8 @@ def cmd_bench(args) -> int:
         for count in threads:
             spread = cost_flatness(results, name, count)
             if spread is not None:
-                print(f"{name}, {count} thread(s): fastest / slowest particle-steps/s over the sizes = {spread:.2f}")
+                print(f"{name}, {count} thread(s): fastest / slowest particle-steps/s over the sizes = {spread:.2f}; "
+                      f"pair-steps/s {cost_flatness(results, name, count, per='pair'):.2f}")
     return 0
 
 

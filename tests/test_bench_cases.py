@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from fsi.bench import BENCH_CASES, SUMMARY_SIZE, best_of_repeats, build_bench_case, cost_flatness, summary
-from fsi.bench.floor import floor_pass
+from fsi.bench.floor import floor_pass, fluid_pairs
 from fsi.config import KernelName
-from fsi.neighbors import neighbour_lists
+from fsi.neighbors import brute_force_neighbour_lists, neighbour_lists
 from fsi.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
 from fsi.terms.eos import pressure as eos_pressure
@@ -83,9 +83,25 @@ def test_summary_takes_the_two_thread_runs_at_the_summary_size():
 
 
 def test_cost_flatness_is_the_spread_of_throughput_over_sizes():
-    rows = [_row("dambreak3d", s, 2, rate) for s, rate in (("small", 4.0), ("medium", 5.0), ("large", 3.2))]
+    rows = [dict(_row("dambreak3d", s, 2, rate), pair_steps_per_s=pair_rate)
+            for s, rate, pair_rate in (("small", 4.0, 40.0), ("medium", 5.0, 90.0), ("large", 3.2, 80.0))]
     assert cost_flatness(rows, "dambreak3d", 2) == pytest.approx(5.0 / 3.2)
+    assert cost_flatness(rows, "dambreak3d", 2, per="pair") == pytest.approx(90.0 / 40.0)
     assert cost_flatness(rows, "dambreak3d", 1) is None
+
+
+def test_the_benchs_pair_count_is_the_pairs_within_the_support_with_fluid_in_them_each_once():
+    """The work per particle the bench reports beside its throughput: the dry
+    walls of a coarse tank have no pairs, so a small case has fewer per particle."""
+    simulation = Simulation(build_bench_case(BENCH_CASES["dambreak2d"], "small"))
+    state = simulation.state
+    fluid = state.fluid
+    expected = sum(int(np.count_nonzero(fluid[found[found > a]] | fluid[a]))
+                   for a, found in enumerate(brute_force_neighbour_lists(state.position,
+                                                                         simulation.parameters.support_radius_m)))
+    assert fluid_pairs(simulation) == expected
+    assert expected < 0.5 * sum(len(found) for found in neighbour_lists(state.position,
+                                                                        simulation.parameters.support_radius_m))
 
 
 def test_repeats_keep_each_rows_fastest_run_its_slowest_beside_it_and_the_largest_memory():

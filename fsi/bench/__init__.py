@@ -92,7 +92,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
     time `steps` steps and the floor on the same particles."""
     import numba
     from ..system import Simulation
-    from .floor import time_floor
+    from .floor import fluid_pairs, time_floor
 
     numba.set_num_threads(threads)
     bench = BENCH_CASES[name]
@@ -104,6 +104,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
     baseline_rss = _peak_rss_bytes()
     case = build_bench_case(bench, size)
     simulation = Simulation(case)
+    pairs_at_start = fluid_pairs(simulation)      # before the peak memory count: it builds a grid of its own
     build_peak_rss = _peak_rss_bytes()
     peak_was_reset = _reset_peak_rss()
     for _ in range(2):                       # the start-up (Euler) step and one Verlet step, not timed
@@ -119,6 +120,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
     file_backed = _file_backed_rss_bytes()
     peak_private = peak_rss - file_backed if file_backed is not None else math.nan
     particles = case.state.count
+    pairs = 0.5 * (pairs_at_start + fluid_pairs(simulation))       # the window's mean, from its two ends
     floor_s = time_floor(simulation, max(3, steps // 10))
     phases = {phase: seconds / steps for phase, seconds in simulation.timings.as_dict().items()}
     phases["other"] = max(wall / steps - sum(phases.values()), 0.0)     # time step, guards, Python
@@ -126,6 +128,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
     return {"case": name, "size": size, "threads": threads, "dp_m": bench.spacing_m[size],
             "particles": particles, "fluid_particles": case.fluid_count, "steps": steps, "wall_s": wall,
             "particle_steps_per_s": throughput, "time_per_step_s": phases,
+            "pairs_per_particle": pairs / particles, "pair_steps_per_s": pairs * steps / wall,
             "floor_particle_steps_per_s": particles / floor_s, "fraction_of_floor": throughput * floor_s / particles,
             "peak_rss_bytes": peak_rss, "bytes_per_particle": peak_rss / particles,
             "bytes_per_particle_above_baseline": (peak_rss - baseline_rss) / particles,
@@ -150,20 +153,29 @@ def run_benchmarks(cases=("dambreak2d", "dambreak3d"), sizes=("small", "medium",
     for name in cases:
         # compile into Numba's cache first, in a process of its own: a measuring process that
         # compiled would keep LLVM's memory (about 40 B per particle at 1e6 particles)
-        subprocess.run([sys.executable, "-m", "fsi.bench", name, "small", str(threads[0]), "1"],
-                       check=True, capture_output=True)
+        _measure_in_subprocess(name, "small", threads[0], 1)
     measurements = []
     for _ in range(repeats):
         for name in cases:
             for size in sizes:
                 steps = default_steps(name, size)
                 for count in threads:
-                    output = subprocess.run([sys.executable, "-m", "fsi.bench", name, size, str(count), str(steps)],
-                                            check=True, capture_output=True, text=True).stdout
-                    measurements.append(json.loads(output.strip().splitlines()[-1]))
+                    measurements.append(_measure_in_subprocess(name, size, count, steps))
                     if progress is not None:
                         progress(measurements[-1])
     return best_of_repeats(measurements)
+
+
+def _measure_in_subprocess(name: str, size: str, threads: int, steps: int) -> dict:
+    """measure() in a process of its own (`python -m fsi.bench`); a failed
+    one is reported with the end of what it wrote to stderr."""
+    process = subprocess.run([sys.executable, "-m", "fsi.bench", name, size, str(threads), str(steps)],
+                             capture_output=True, text=True)
+    if process.returncode != 0:
+        tail = "\n".join(process.stderr.strip().splitlines()[-8:])
+        raise RuntimeError(f"the measurement of {name} {size} on {threads} thread(s) failed "
+                           f"(exit status {process.returncode}):\n{tail}")
+    return json.loads(process.stdout.strip().splitlines()[-1])
 
 
 def best_of_repeats(measurements: list[dict]) -> list[dict]:
@@ -194,7 +206,7 @@ def print_table(results: list[dict], file=None) -> None:
     file = file or sys.stdout
     baseline = {(r["case"], r["size"]): r["particle_steps_per_s"] for r in results if r["threads"] == 1}
     print(f"{'case':<11}{'size':<7}{'thr':>4}{'particles':>10}{'steps':>6}{'p-steps/s':>11}{'slowest':>10}{'vs 1 thr':>9}"
-          f"{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}{'B priv':>7}  ms per step: "
+          f"{'pairs/p':>8}{'pair-st/s':>10}{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}{'B priv':>7}  ms per step: "
           + " / ".join(PHASES), file=file)
     for r in results:
         phases = r["time_per_step_s"]
@@ -202,7 +214,8 @@ def print_table(results: list[dict], file=None) -> None:
         ratio = r["particle_steps_per_s"] / one if one else float("nan")
         print(f"{r['case']:<11}{r['size']:<7}{r['threads']:>4}{r['particles']:>10}{r['steps']:>6}"
               f"{r['particle_steps_per_s']:>11.3e}{r['slowest_particle_steps_per_s']:>10.2e}"
-              f"{ratio:>9.2f}{r['floor_particle_steps_per_s']:>10.2e}"
+              f"{ratio:>9.2f}{r['pairs_per_particle']:>8.1f}{r['pair_steps_per_s']:>10.2e}"
+              f"{r['floor_particle_steps_per_s']:>10.2e}"
               f"{r['fraction_of_floor']:>7.2f}{r['bytes_per_particle']:>7.0f}"
               f"{r['bytes_per_particle_above_baseline']:>8.0f}{r['private_bytes_per_particle']:>7.0f}  "
               + " / ".join(f"{phases[p] * 1e3:.2f}" for p in PHASES), file=file)
@@ -223,8 +236,11 @@ def summary(results: list[dict]) -> dict:
     return chosen
 
 
-def cost_flatness(results: list[dict], name: str, threads: int) -> float | None:
-    """Largest over smallest time per particle-step across the sizes of one
-    case and thread count (1.0 is perfectly linear scaling)."""
-    rates = [r["particle_steps_per_s"] for r in results if r["case"] == name and r["threads"] == threads]
+def cost_flatness(results: list[dict], name: str, threads: int, per: str = "particle") -> float | None:
+    """Largest over smallest time per particle-step (per="particle") or per
+    pair-step (per="pair": the pairs the loop evaluates, whose number per
+    particle the geometry sets) across the sizes of one case and thread
+    count (1.0 is perfectly linear scaling)."""
+    field = {"particle": "particle_steps_per_s", "pair": "pair_steps_per_s"}[per]
+    rates = [r[field] for r in results if r["case"] == name and r["threads"] == threads]
     return max(rates) / min(rates) if len(rates) > 1 else None
