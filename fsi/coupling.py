@@ -34,7 +34,6 @@ import numpy as np
 from numba import njit
 
 from .bodies import BodyState, RigidBodyAdapter, Wrench
-from .neighbors import near_fluid
 from .particles import ParticleKind, ParticleState
 from .rotation import to_matrix
 
@@ -119,7 +118,7 @@ BODY = int(ParticleKind.BODY_BOUNDARY)
 
 
 @njit(cache=True)
-def _bodies_near_fluid(kind, group, position, cell_of, fluid_count, shape, reach, awake, near, lower, upper):
+def _bodies_near_fluid(kind, group, position, cell_of, wet, awake, near, lower, upper):
     """near[g] = True for each asleep body g with a particle in a cell next to
     fluid; lower and upper (B, 3): each body's particles' bounding box (left
     as +inf / -inf for a body without particles)."""
@@ -130,7 +129,7 @@ def _bodies_near_fluid(kind, group, position, cell_of, fluid_count, shape, reach
         for d in range(3):
             lower[g, d] = min(lower[g, d], position[a, d])
             upper[g, d] = max(upper[g, d], position[a, d])
-        if not (awake[g] or near[g]) and near_fluid(fluid_count, shape, cell_of[a], reach):
+        if not (awake[g] or near[g]) and wet[cell_of[a]]:
             near[g] = True
 
 
@@ -250,8 +249,8 @@ class BodyCoupling:
         near = np.zeros(self.body_count, dtype=bool)
         lower = np.full((self.body_count, 3), np.inf)
         upper = np.full((self.body_count, 3), -np.inf)
-        _bodies_near_fluid(state.kind, state.group, state.position, cells.cell_of, cells.fluid_count, cells.shape,
-                           cells.reach, self.awake, near, lower, upper)
+        _bodies_near_fluid(state.kind, state.group, state.position, cells.cell_of, cells.wet, self.awake, near,
+                           lower, upper)
         # or an awake body within the support (bounding boxes)
         for i in np.flatnonzero(~self.awake & ~near):
             for j in np.flatnonzero(self.awake):

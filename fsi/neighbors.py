@@ -38,6 +38,9 @@ class CellList:
     cell_of     (N,) int32, linear cell index of each particle
     fluid_count (ncells,) int32, fluid particles per cell (every particle
                 counts as fluid when the kinds were not given)
+    wet         (ncells,) bool, whether any cell within `reach` of each cell
+                holds fluid: only there can a boundary particle have a fluid
+                neighbour (the pair loops skip the dry walls on it)
     """
 
     origin: np.ndarray
@@ -48,6 +51,7 @@ class CellList:
     order: np.ndarray
     cell_of: np.ndarray
     fluid_count: np.ndarray
+    wet: np.ndarray
 
     @classmethod
     def build(cls, position: np.ndarray, support: float, kind: np.ndarray | None = None,
@@ -74,7 +78,10 @@ class CellList:
         _assign_cells(position, lower, cell_size, shape, cell_of)
         # no kinds: every particle counts as fluid
         _counting_sort(cell_of, kind if kind is not None else _NO_KINDS, cell_start, order, fluid_count)
-        return cls(lower, float(cell_size), int(reach), shape, cell_start, order, cell_of, fluid_count)
+        wet = storage.take("wet", ncells, np.bool_)
+        _mark_wet_cells(fluid_count, shape, reach, wet, storage.take("wet_along_x", ncells, np.bool_),
+                        storage.take("wet_along_y", ncells, np.bool_))
+        return cls(lower, float(cell_size), int(reach), shape, cell_start, order, cell_of, fluid_count, wet)
 
 
 _NO_KINDS = np.zeros(0, dtype=np.int8)
@@ -150,6 +157,59 @@ def _counting_sort(cell_of, kind, cell_start, order, fluid_count):
         order[cell_start[c]] = i
 
 
+@njit(cache=True, parallel=True)
+def _mark_wet_cells(fluid_count, shape, reach, wet, along_x, along_y):
+    """wet[c]: whether a cell of the block of cells within `reach` of c (cut
+    to the grid) holds fluid. The block's "any" is taken one axis at a time,
+    each as a count over a window sliding along the axis (a few operations a
+    cell, where asking each dry boundary particle's own block, 125 cells in
+    3D, took 5 % of the 3D step)."""
+    nx = shape[0]
+    ny = shape[1]
+    nz = shape[2]
+    for line in prange(ny * nz):                  # along x: fluid_count > 0 -> along_x
+        row = nx * line
+        inside = 0
+        for jx in range(min(reach, nx - 1) + 1):
+            inside += fluid_count[row + jx] > 0
+        for ix in range(nx):
+            along_x[row + ix] = inside > 0
+            if ix + reach + 1 < nx:
+                inside += fluid_count[row + ix + reach + 1] > 0
+            if ix - reach >= 0:
+                inside -= fluid_count[row + ix - reach] > 0
+    if ny > 1:
+        for iz in prange(nz):                     # along y: along_x -> along_y
+            _slide_window(along_x, along_y, nx * ny * iz, nx, ny, nx, reach)
+        for iy in prange(ny):                     # along z: along_y -> wet
+            _slide_window(along_y, wet, nx * iy, nx, nz, nx * ny, reach)
+    else:                                         # a 2D grid, one cell deep in y: along z only
+        _slide_window(along_x, wet, 0, nx, nz, nx, reach)
+
+
+@njit(cache=True, inline="always")
+def _slide_window(source, target, first, width, length, stride, reach):
+    """target[first + i + stride k] = any of source[first + i + stride j] over
+    |j - k| <= reach (cut to 0..length - 1), for i < width: the window slides
+    along k for all i at once (i is contiguous in memory)."""
+    inside = np.zeros(width, dtype=np.int32)
+    for j in range(min(reach, length - 1) + 1):
+        for i in range(width):
+            inside[i] += source[first + stride * j + i]
+    for k in range(length):
+        base = first + stride * k
+        for i in range(width):
+            target[base + i] = inside[i] > 0
+        if k + reach + 1 < length:
+            entering = first + stride * (k + reach + 1)
+            for i in range(width):
+                inside[i] += source[entering + i]
+        if k - reach >= 0:
+            leaving = first + stride * (k - reach)
+            for i in range(width):
+                inside[i] -= source[leaving + i]
+
+
 @njit(cache=True, inline="always")
 def row_range(cell_start, shape, cell, dy, dz, reach):
     """Start and end in `order` of cells (x-reach..x+reach, y+dy, z+dz)
@@ -205,23 +265,6 @@ def clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy,
     low = max(int(math.floor(offset_x - half_width)), -reach)
     high = min(int(math.floor(offset_x + half_width)), reach)
     return cells_range(cell_start, shape, cell, dy, dz, low, high)
-
-
-@njit(cache=True, inline="always")
-def near_fluid(fluid_count, shape, cell, reach):
-    """Whether any of the cells within `reach` of `cell` holds a fluid particle."""
-    nx = shape[0]
-    ny = shape[1]
-    ix = cell % nx
-    iy = (cell // nx) % ny
-    iz = cell // (nx * ny)
-    for jz in range(max(iz - reach, 0), min(iz + reach + 1, shape[2])):
-        for jy in range(max(iy - reach, 0), min(iy + reach + 1, ny)):
-            row = nx * (jy + ny * jz)
-            for jx in range(max(ix - reach, 0), min(ix + reach + 1, nx)):
-                if fluid_count[row + jx] > 0:
-                    return True
-    return False
 
 
 @njit(cache=True, inline="always")

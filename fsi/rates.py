@@ -28,7 +28,7 @@ from numba import njit, prange
 
 from .config import DensityDiffusion, SPHParameters
 from .kernels import KERNEL_IDS, CUBIC_SPLINE, kernel_and_gradient, kernel_value, normalisation
-from .neighbors import CellList, clipped_row_range, near_fluid, offset_in_cell
+from .neighbors import CellList, clipped_row_range, offset_in_cell
 from .pair_list import PairList
 from .particles import ParticleKind, ParticleState
 from .terms import diffusion
@@ -204,19 +204,19 @@ class FluidRates:
             pair_rates(
                 state.position, state.velocity, state.density, state.mass, state.kind,
                 cells.cell_start, order, cells.cell_of, cells.shape, cells.reach, cells.origin, cells.cell_size,
-                cells.fluid_count, tasks, partners, partner_counts, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2,
+                cells.wet, tasks, partners, partner_counts, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2,
                 c.alpha_visc, c.alpha_visc_wall, self._laminar_nu, c.tensile_inverse_w_dp, self._diffusion_id,
-                c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity, self._y_axis, r.acceleration, r.density_rate, r.xsph_velocity, r.signal_speed)
+                c.delta_h_c0, c.rho0, c.tait_b, c.gamma, c.c0, self._gravity, self._y_axis, r.acceleration,
+                r.density_rate, r.xsph_velocity, r.signal_speed)
         if len(r.contact_acceleration):
             contact_rates(
                 self._awake_body_particles(state, awake), state.position, state.velocity, state.density,
                 state.mass, state.kind, state.group, cells.cell_start, cells.order, cells.cell_of,
-                cells.shape, cells.reach, cells.origin, cells.cell_size, c.h, c.support, c.alpha_d, c.kernel_id, c.eta2, c.alpha_visc_contact,
-                c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate, r.signal_speed,
-                r.contact_acceleration)
-        finish_rates(state.kind, state.group, awake, state.density, cells.cell_of, cells.shape, cells.reach,
-                     cells.fluid_count, c.rho0, c.c0, c.gamma, self._gravity, c.xsph_eps,
-                     r.acceleration, r.xsph_velocity, r.signal_speed)
+                cells.shape, cells.reach, cells.origin, cells.cell_size, c.h, c.support, c.alpha_d, c.kernel_id,
+                c.eta2, c.alpha_visc_contact, c.tensile_inverse_w_dp, c.rho0, c.tait_b, c.gamma, c.c0, r.density_rate,
+                r.signal_speed, r.contact_acceleration)
+        finish_rates(state.kind, state.group, awake, state.density, cells.cell_of, cells.wet, c.rho0, c.c0, c.gamma,
+                     self._gravity, c.xsph_eps, r.acceleration, r.xsph_velocity, r.signal_speed)
         if self.shifting:
             fill_shifting_velocity(
                 state.position, state.velocity, state.density, state.mass, state.kind,
@@ -328,14 +328,14 @@ def fluid_balanced_bounds(order, kind, bounds):
 
 
 @njit(cache=True, inline="always")
-def interacts(a, kind, group, body_awake, fluid_count, shape, cell_of, reach):
+def interacts(a, kind, group, body_awake, wet, cell_of):
     """Whether particle a has anything to sum: fluid, an awake body particle
     (which also touches walls and other bodies), or a boundary particle with
     fluid within reach. A dry wall particle does not (boundary pairs do not
     interact)."""
     if kind[a] == FLUID or is_awake_body(a, kind, group, body_awake):
         return True
-    return near_fluid(fluid_count, shape, cell_of[a], reach)
+    return wet[cell_of[a]]
 
 
 @njit(cache=True, inline="always")
@@ -390,7 +390,7 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 @njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(position, velocity, density, mass, kind,
-               cell_start, order, cell_of, shape, reach, origin, cell_size, fluid_count, tasks,
+               cell_start, order, cell_of, shape, reach, origin, cell_size, wet, tasks,
                partners, partner_counts, h, support, alpha_d, kernel_id, eta2, alpha_visc, alpha_visc_wall, laminar_nu,
                tensile_inverse_w_dp, diffusion_id, delta_h_c0, rho0, tait_b, gamma, c0, gravity, y_axis,
                acceleration, density_rate, xsph_sum, signal_speed):
@@ -422,7 +422,7 @@ def pair_rates(position, velocity, density, mass, kind,
             if partners is not None:
                 if partner_counts[ka] == 0:
                     continue
-            elif not (fluid_a or near_fluid(fluid_count, shape, cell_of[a], reach)):
+            elif not (fluid_a or wet[cell_of[a]]):
                 continue                                  # a dry boundary particle: no fluid pair
             xa = position[a, 0]
             ya = position[a, 1]
@@ -630,7 +630,7 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
 
 
 @njit(cache=True, parallel=True)
-def finish_rates(kind, group, body_awake, density, cell_of, shape, reach, fluid_count, rho0, c0, gamma, gravity,
+def finish_rates(kind, group, body_awake, density, cell_of, wet, rho0, c0, gamma, gravity,
                  xsph_eps, acceleration, xsph_velocity, signal_speed):
     """Gravity (fluid), eps of XSPH, and the sound speed added to max |mu|
     (0 for a dry wall particle, which interacts with nothing and has no part
@@ -641,5 +641,5 @@ def finish_rates(kind, group, body_awake, density, cell_of, shape, reach, fluid_
                 acceleration[a, d] += gravity[d]
         for d in range(3):
             xsph_velocity[a, d] *= xsph_eps
-        if interacts(a, kind, group, body_awake, fluid_count, shape, cell_of, reach):
+        if interacts(a, kind, group, body_awake, wet, cell_of):
             signal_speed[a] += sound_speed(float(density[a]), rho0, c0, gamma)

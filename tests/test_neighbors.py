@@ -62,6 +62,24 @@ def test_a_row_cut_to_the_sphere_keeps_every_particle_within_the_radius_and_fewe
     assert cut < kept_at_most * whole
 
 
+@pytest.mark.parametrize("dim, reach", [(2, 1), (3, 1), (3, 2)])
+def test_a_cell_is_wet_where_a_cell_within_reach_holds_fluid(dim, reach):
+    """CellList.wet, the mark the pair loops skip dry walls by, against each
+    cell's own block of neighbouring cells."""
+    rng = np.random.default_rng(9)
+    position = rng.uniform(0, 1, size=(4000, 3)) * np.array([1.0, 0.6 if dim == 3 else 0.0, 0.5])
+    kind = np.where(position[:, 0] + 0.5 * position[:, 2] < 0.45, 0, 1).astype(np.int8)    # fluid in one corner
+    cells = CellList.build(position, 0.08, kind, reach=reach)
+    holds_fluid = (cells.fluid_count > 0).reshape(cells.shape[::-1])          # (z, y, x)
+    expected = np.zeros_like(holds_fluid)
+    nz, ny, nx = holds_fluid.shape
+    for iz, iy, ix in np.ndindex(*holds_fluid.shape):
+        expected[iz, iy, ix] = holds_fluid[max(iz - reach, 0):iz + reach + 1, max(iy - reach, 0):iy + reach + 1,
+                                           max(ix - reach, 0):ix + reach + 1].any()
+    np.testing.assert_array_equal(cells.wet, expected.ravel())
+    assert 0.2 < expected.mean() < 0.8               # both wet and dry cells
+
+
 def test_cell_list_is_a_permutation_grouped_by_cell():
     rng = np.random.default_rng(4)
     position = rng.uniform(-3, 5, size=(500, 3))
@@ -87,7 +105,7 @@ def test_a_grid_rebuilt_into_kept_arrays_equals_a_fresh_one_and_allocates_only_t
                   position * np.array([1.0, 1.0, 1.5])):          # more cells than there is room for
         rebuilt = CellList.build(moved, 0.1, kind[:len(moved)], storage=storage)
         fresh = CellList.build(moved, 0.1, kind[:len(moved)])
-        for name in ("cell_start", "order", "cell_of", "fluid_count"):
+        for name in ("cell_start", "order", "cell_of", "fluid_count", "wet"):
             np.testing.assert_array_equal(getattr(rebuilt, name), getattr(fresh, name), err_msg=name)
         np.testing.assert_array_equal(rebuilt.shape, fresh.shape)
         grew = rebuilt.shape.prod() + 1 > len(kept["cell_start"])
