@@ -25,10 +25,12 @@ def test_bench_cases_have_the_quoted_sizes_and_schemes():
     assert three.parameters.smoothing_length_m == pytest.approx(1.73 * three.parameters.particle_spacing_m)
 
 
-def test_the_3d_sizes_span_1e4_to_1e6_particles():
-    small = build_bench_case(BENCH_CASES["dambreak3d"], "small").state.count
-    large = build_bench_case(BENCH_CASES["dambreak3d"], "large").state.count
-    assert 0.5e4 <= small <= 2e4
+@pytest.mark.parametrize("name", ["dambreak2d", "dambreak3d"])
+def test_the_sizes_span_1e4_to_1e6_particles(name):
+    """The range the cost per particle-step is to stay flat over (issue 7)."""
+    small = build_bench_case(BENCH_CASES[name], "small").state.count
+    large = build_bench_case(BENCH_CASES[name], "large").state.count
+    assert 1e4 <= small <= 2e4
     assert 0.8e6 <= large <= 1.3e6
 
 

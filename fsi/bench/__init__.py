@@ -40,9 +40,10 @@ class DamBreakBench:
 SUMMARY_SIZE = "medium"
 
 BENCH_CASES = {
-    # the DualSPHysics 2D figure: a 1 m x 2 m column in a 4 m tank, Wendland, h = 1.41 dp
+    # the DualSPHysics 2D figure: a 1 m x 2 m column in a 4 m tank, Wendland, h = 1.41 dp; about 1.2e4,
+    # 2.3e4 (the figure's size) and 1.0e6 particles, so that the sizes span the 1e4-1e6 of the cost's flatness
     "dambreak2d": DamBreakBench("dambreak2d", 2, (1.0, 0.0, 2.0), (4.0, 0.0, 2.5), KernelName.WENDLAND_C2, 1.41,
-                                {"small": 0.02, "medium": 0.01, "large": 0.0025}),
+                                {"small": 1.0 / 70, "medium": 0.01, "large": 1.0 / 700}),
     # the DualSPHysics 3D figure's size (about 1.7e5 particles at medium), cubic spline, h = 1.73 dp (coefh 1)
     "dambreak3d": DamBreakBench("dambreak3d", 3, (0.6, 0.6, 0.6), (1.2, 0.6, 0.64), KernelName.CUBIC_SPLINE, 1.73,
                                 {"small": 0.04, "medium": 0.04 / 3, "large": 0.02 / 3}),
