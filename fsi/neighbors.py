@@ -139,22 +139,42 @@ def _counting_sort(cell_of, kind, cell_start, order, fluid_count):
     cell) and fluid_count (ncells: kind 0 particles, or all where `kind` is
     empty), in place."""
     ncells = fluid_count.shape[0]
+    n = cell_of.shape[0]
     all_fluid = kind.shape[0] == 0
     cell_start[:] = 0
     fluid_count[:] = 0
-    for i in range(cell_of.shape[0]):
-        cell_start[cell_of[i]] += 1
-        if all_fluid or kind[i] == 0:
-            fluid_count[cell_of[i]] += 1
+    # The particles are mostly in cell order already (re-sorted every few
+    # steps), so they come in runs of one cell: counted in registers and
+    # added once a run, not one increment of the same counter after another
+    # (each waiting for the last one's store).
+    i = 0
+    while i < n:
+        c = cell_of[i]
+        run_end = i + 1
+        while run_end < n and cell_of[run_end] == c:
+            run_end += 1
+        fluid = run_end - i
+        if not all_fluid:
+            fluid = 0
+            for k in range(i, run_end):
+                fluid += kind[k] == 0
+        cell_start[c] += run_end - i
+        fluid_count[c] += fluid
+        i = run_end
     # cell_start[c] = end of cell c; filling from the last particle back
     # leaves it at the start of c (no cursor array)
     for c in range(1, ncells):
         cell_start[c] += cell_start[c - 1]
-    cell_start[ncells] = cell_of.shape[0]
-    for i in range(cell_of.shape[0] - 1, -1, -1):
+    cell_start[ncells] = n
+    i = n - 1
+    while i >= 0:
         c = cell_of[i]
-        cell_start[c] -= 1
-        order[cell_start[c]] = i
+        slot = cell_start[c]
+        while i >= 0 and cell_of[i] == c:
+            slot -= 1
+            order[slot] = i
+            i -= 1
+        cell_start[c] = slot
 
 
 @njit(cache=True, parallel=True)
