@@ -278,7 +278,8 @@ def clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy,
     row lies beyond the radius."""
     gap_y = max(dy - offset_y, offset_y - dy - 1.0, 0.0)
     gap_z = max(dz - offset_z, offset_z - dz - 1.0, 0.0)
-    rest = radius_cells * radius_cells - gap_y * gap_y - gap_z * gap_z
+    radius = radius_cells * (1.0 + 1e-9)          # a margin for the rounding of the offsets
+    rest = radius * radius - gap_y * gap_y - gap_z * gap_z
     if rest <= 0.0:
         return 0, 0
     half_width = math.sqrt(rest)

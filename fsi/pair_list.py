@@ -112,7 +112,7 @@ def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_s
     cut, its count kept."""
     radius2 = radius * radius
     inverse_cell_size = 1.0 / cell_size
-    radius_cells = radius * inverse_cell_size * (1.0 + 1e-9)        # the margin: rounding of the cell offsets
+    radius_cells = radius * inverse_cell_size
     width = partners.shape[1]
     reach_y = reach if shape[1] > 1 else 0
     for ka in prange(order.shape[0]):

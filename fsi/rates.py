@@ -412,7 +412,7 @@ def pair_rates(position, velocity, density, mass, kind,
     # the later half of a particle's cells: its own row on, in rows of x-neighbouring cells
     rows = 1 if partners is not None else (reach + 1) * row_width
     inverse_cell_size = 1.0 / cell_size
-    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
+    radius_cells = support * inverse_cell_size
     for t in prange(tasks.shape[0]):
         partner_from = tasks[t, 2]
         partner_end = tasks[t, 3]
@@ -565,7 +565,7 @@ def contact_rates(awake_body_particles, position, velocity, density, mass, kind,
     inverse_h = 1.0 / h
     reach_y = reach if shape[1] > 1 else 0
     inverse_cell_size = 1.0 / cell_size
-    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
+    radius_cells = support * inverse_cell_size
     for i in prange(awake_body_particles.shape[0]):
         a = awake_body_particles[i]
         xa = position[a, 0]

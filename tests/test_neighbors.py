@@ -51,7 +51,7 @@ def test_a_row_cut_to_the_sphere_keeps_every_particle_within_the_radius_and_fewe
             for dy in range(-search, search + 1):
                 start, end = row_range(cells.cell_start, cells.shape, cell, dy, dz, search)
                 first, stop = clipped_row_range(cells.cell_start, cells.shape, cell, *offset, dy, dz, search,
-                                                radius * inverse * (1 + 1e-9))
+                                                radius * inverse)
                 row = cells.order[start:end]
                 near = row[np.sum((position[row] - point) ** 2, axis=1) < radius ** 2]
                 if stop > first:

@@ -89,7 +89,7 @@ def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
     and with free_slip the velocity of the fixed ones (module docstring)."""
     support2 = 4.0 * h * h
     inverse_cell_size = 1.0 / cell_size
-    radius_cells = 2.0 * h * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
+    radius_cells = 2.0 * h * inverse_cell_size
     # the fit's unknowns are scaled by h so that the matrix is O(1)
     for k in prange(position.shape[0]):
         if kind[k] == FLUID:

@@ -56,7 +56,7 @@ def fill_shifting_velocity(position, velocity, density, mass, kind, cell_start, 
     support2 = support * support
     reach_y = reach if shape[1] > 1 else 0       # a 2D grid is one cell deep in y
     inverse_cell_size = 1.0 / cell_size
-    radius_cells = support * inverse_cell_size * (1.0 + 1e-9)       # the margin: rounding of the cell offsets
+    radius_cells = support * inverse_cell_size
     for a in prange(position.shape[0]):
         for d in range(3):
             shifting_velocity[a, d] = 0.0
