@@ -469,6 +469,8 @@ def pair_rates(position, velocity, density, mass, kind,
                         b = order[kb]
                     else:
                         b = order[k]
+                        if not fluid_a and kind[b] != FLUID:
+                            continue                      # a boundary particle's candidates are mostly boundary too
                     # the distance first: most candidates of the cells are beyond the support
                     rx = xa - position[b, 0]
                     ry = ya - position[b, 1] if y_axis is not None else 0.0
