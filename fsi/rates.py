@@ -250,8 +250,9 @@ class FluidRates:
         """The pair loop's tasks, rows (first, end, partner_from, partner_end)
         of positions in the cell order: particles first..end take their
         pairs with the later particles at partner_from..partner_end. The
-        first pass gives each thread a run of the order (equal fluid
-        particle counts: the dry walls cost nothing) and the pairs inside it;
+        first pass gives each thread a run of the order (equal work: fluid
+        particles, and half as much for boundary ones in wet cells; the dry
+        walls cost nothing) and the pairs inside it;
         the second the pairs that cross from a run into the next, taken by
         the tail of the earlier run, whose later neighbours end before the
         cell `span` after its last particle's. No two tasks of a pass write
@@ -263,7 +264,7 @@ class FluidRates:
         if self._tasks is None or len(self._tasks) != 2 * chunks - 1:
             self._tasks = np.empty((2 * chunks - 1, 4), dtype=np.int64)
         inside, crossing = self._tasks[:chunks], self._tasks[chunks:]
-        disjoint = fill_tasks(cells.order, kind, cells.cell_start, cells.cell_of, cells.shape,
+        disjoint = fill_tasks(cells.order, kind, cells.cell_start, cells.cell_of, cells.wet, cells.shape,
                               cells.reach if reach is None else reach, inside, crossing)
         if chunks == 1:
             return [inside]
@@ -273,13 +274,13 @@ class FluidRates:
 
 
 @njit(cache=True)
-def fill_tasks(order, kind, cell_start, cell_of, shape, reach, inside, crossing):
+def fill_tasks(order, kind, cell_start, cell_of, wet, shape, reach, inside, crossing):
     """FluidRates._passes' two passes of tasks (chunks and chunks - 1 rows of
     first, end, partner_from, partner_end); returns whether the crossing
     tasks write disjoint rows, so that they can run at once."""
     chunks = inside.shape[0]
     bounds = np.empty(chunks + 1, dtype=np.int64)
-    fluid_balanced_bounds(order, kind, bounds)
+    work_balanced_bounds(order, kind, cell_of, wet, bounds)
     for t in range(chunks):
         inside[t, 0] = bounds[t]
         inside[t, 1] = bounds[t + 1]
@@ -303,28 +304,39 @@ def fill_tasks(order, kind, cell_start, cell_of, shape, reach, inside, crossing)
 
 
 @njit(cache=True)
-def fluid_balanced_bounds(order, kind, bounds):
-    """bounds (chunks + 1): runs of the cell order holding equal numbers of
-    fluid particles, each at least one particle long (equal particle counts
-    where there is no fluid)."""
+def work_balanced_bounds(order, kind, cell_of, wet, bounds):
+    """bounds (chunks + 1): runs of the cell order holding equal work, each
+    at least one particle long (equal particle counts where there is no
+    fluid). A fluid particle counts 2, a boundary particle in a wet cell 1
+    (its pairs are with fluid only, about half its neighbours), a dry one 0.
+    In the 3D bench dam breaks, on 2 threads, the slower run took 1.06x
+    (small) and 1.00x (medium) the mean; fluid alone left the run with the
+    floor at 1.13x and 1.04x, and wet walls counted as fluid gave 1.17x and
+    1.04x the other way."""
     n = order.shape[0]
     chunks = bounds.shape[0] - 1
-    fluid = 0
+    total = 0
     for k in range(n):
-        if kind[order[k]] == FLUID:
-            fluid += 1
+        total += _work(order[k], kind, cell_of, wet)
     bounds[0] = 0
     seen = 0
     t = 1
     for k in range(n):
-        if fluid > 0 and kind[order[k]] == FLUID:
-            seen += 1
-        while t < chunks and (seen * chunks >= fluid * t if fluid > 0 else (k + 1) * chunks >= n * t):
+        seen += _work(order[k], kind, cell_of, wet)
+        while t < chunks and (seen * chunks >= total * t if total > 0 else (k + 1) * chunks >= n * t):
             bounds[t] = k + 1
             t += 1
     bounds[chunks] = n
     for t in range(1, chunks):           # no empty run
         bounds[t] = min(max(bounds[t], bounds[t - 1] + 1), n - (chunks - t))
+
+
+@njit(cache=True, inline="always")
+def _work(a, kind, cell_of, wet):
+    """work_balanced_bounds' weight of particle a."""
+    if kind[a] == FLUID:
+        return 2
+    return 1 if wet[cell_of[a]] else 0
 
 
 @njit(cache=True, inline="always")

@@ -121,6 +121,18 @@ def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_
     assert np.abs(expected[3]).max() > 0                  # the body touches the floor: contact was compared
 
 
+def test_the_threads_runs_hold_equal_work_a_wet_wall_particle_half_a_fluid_one_a_dry_one_none():
+    from fsi.rates import work_balanced_bounds
+    fluid, wall = int(ParticleKind.FLUID), int(ParticleKind.FIXED_BOUNDARY)
+    kind = np.array([fluid, wall, wall, wall, wall, fluid, fluid, wall], dtype=np.int8)
+    cell_of = np.arange(8, dtype=np.int32)                  # a cell each
+    wet = np.array([True] * 7 + [False])                   # the last wall particle is dry
+    bounds = np.empty(3, dtype=np.int64)
+    work_balanced_bounds(np.arange(8, dtype=np.int32), kind, cell_of, wet, bounds)
+    # work 2 1 1 1 | 1 2 2 0: five each (equal fluid counts would have split after the sixth)
+    assert bounds.tolist() == [0, 4, 8]
+
+
 def test_pairs_crossing_between_long_runs_go_in_one_parallel_pass_that_writes_disjoint_rows():
     from fsi.bench import BENCH_CASES, build_bench_case
     case = build_bench_case(BENCH_CASES["dambreak2d"], "small")
