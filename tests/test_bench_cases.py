@@ -106,6 +106,12 @@ def test_the_benchs_pair_count_is_the_pairs_within_the_support_with_fluid_in_the
                                                                         simulation.parameters.support_radius_m))
 
 
+def test_a_failed_measuring_process_is_reported_with_its_own_error():
+    from fsi.bench import _measure_in_subprocess
+    with pytest.raises(RuntimeError, match=r"(?s)dambreak2d huge on 1 thread.*KeyError: 'huge'"):
+        _measure_in_subprocess("dambreak2d", "huge", 1, 1)
+
+
 def test_repeats_keep_each_rows_fastest_run_its_slowest_beside_it_and_the_largest_memory():
     runs = [dict(_row("dambreak2d", "small", 2, rate), bytes_per_particle=memory)
             for rate, memory in ((3.0, 150.0), (4.0, 140.0), (3.5, 160.0))]

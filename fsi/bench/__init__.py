@@ -207,8 +207,8 @@ def print_table(results: list[dict], file=None) -> None:
     file = file or sys.stdout
     baseline = {(r["case"], r["size"]): r["particle_steps_per_s"] for r in results if r["threads"] == 1}
     print(f"{'case':<11}{'size':<7}{'thr':>4}{'particles':>10}{'steps':>6}{'p-steps/s':>11}{'slowest':>10}{'vs 1 thr':>9}"
-          f"{'pairs/p':>8}{'pair-st/s':>10}{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}{'B priv':>7}  ms per step: "
-          + " / ".join(PHASES), file=file)
+          f"{'pairs/p':>8}{'pair-st/s':>10}{'floor':>10}{'/floor':>7}{'B/part':>7}{'B/part+':>8}{'B priv':>7}"
+          "  ms per step: " + " / ".join(PHASES), file=file)
     for r in results:
         phases = r["time_per_step_s"]
         one = baseline.get((r["case"], r["size"]))
