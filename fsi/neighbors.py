@@ -300,11 +300,13 @@ def cell_containing(x, y, z, origin, cell_size, shape):
 
 
 @njit(cache=True, parallel=True)
-def _neighbour_pass(position, cell_start, order, cell_of, shape, reach, radius, offsets, neighbours, counts):
-    """Count the neighbours of each particle; where `neighbours` is not empty,
-    also write them from offsets[a] on."""
+def _neighbour_pass(position, fluid, cell_start, order, cell_of, shape, reach, radius, offsets, neighbours, counts):
+    """Count the neighbours of each particle (where `fluid` is not empty,
+    only those it has a pair with: one of the two fluid); where `neighbours`
+    is not empty, also write them from offsets[a] on."""
     radius2 = radius * radius
     fill = neighbours.shape[0] > 0
+    wet_pairs_only = fluid.shape[0] > 0
     for a in prange(position.shape[0]):
         found = 0
         for dz in range(-reach, reach + 1):
@@ -312,7 +314,7 @@ def _neighbour_pass(position, cell_start, order, cell_of, shape, reach, radius, 
                 start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
                 for k in range(start, end):
                     b = order[k]
-                    if b == a:
+                    if b == a or (wet_pairs_only and not (fluid[a] or fluid[b])):
                         continue
                     dx = position[a, 0] - position[b, 0]
                     dyv = position[a, 1] - position[b, 1]
@@ -329,13 +331,28 @@ def neighbour_lists(position: np.ndarray, radius: float, reach: int = 1) -> list
     found with the cell list. Used by tests, probes and diagnostics."""
     cells = CellList.build(position, radius, reach=reach)
     counts = np.zeros(len(position), dtype=np.int64)
-    arguments = (position, cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, radius)
+    arguments = (position, _EVERY_PAIR, cells.cell_start, cells.order, cells.cell_of, cells.shape, cells.reach, radius)
     no_slots = np.empty(0, dtype=np.int64)
     _neighbour_pass(*arguments, no_slots, no_slots, counts)      # count only
     offsets = np.concatenate([[0], np.cumsum(counts)])
     flat = np.empty(offsets[-1], dtype=np.int64)
     _neighbour_pass(*arguments, offsets[:-1].copy(), flat, counts)
     return [np.sort(flat[offsets[i]:offsets[i + 1]]) for i in range(len(position))]
+
+
+def count_interacting_pairs(position: np.ndarray, fluid: np.ndarray, radius: float) -> int:
+    """The pairs closer than `radius` with a fluid particle in them (the
+    pairs the pair loop evaluates; two boundary particles have none), each
+    once."""
+    cells = CellList.build(position, radius)
+    counts = np.zeros(len(position), dtype=np.int64)
+    no_slots = np.empty(0, dtype=np.int64)
+    _neighbour_pass(position, np.asarray(fluid, dtype=np.bool_), cells.cell_start, cells.order, cells.cell_of,
+                    cells.shape, cells.reach, radius, no_slots, no_slots, counts)
+    return int(counts.sum()) // 2            # each pair seen from both sides
+
+
+_EVERY_PAIR = np.zeros(0, dtype=np.bool_)
 
 
 def brute_force_neighbour_lists(position: np.ndarray, radius: float) -> list[np.ndarray]:

@@ -14,11 +14,9 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import gradient_factor
-from ..neighbors import row_range
+from ..neighbors import count_interacting_pairs, row_range
 from ..particles import ParticleKind
 from ..terms.eos import pressure as eos_pressure
-
-FLUID = int(ParticleKind.FLUID)
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -59,40 +57,13 @@ def floor_pass(position, velocity, density, pressure, mass, cell_start, order, c
         density_rate[a] = drho
 
 
-@njit(cache=True, parallel=True)
-def count_fluid_pairs(position, kind, cell_start, order, cell_of, shape, reach, support):
-    """The pairs within the support with a fluid particle in them, each once:
-    the work of the solver's pair loop, which skips the pairs of two
-    boundary particles. Per particle it depends on the geometry (dry wall,
-    free surface), not on the solver."""
-    support2 = support * support
-    # per particle, not a prange reduction: Numba's parfor pass recursed on that one
-    found_per_particle = np.zeros(position.shape[0], dtype=np.int64)
-    for a in prange(position.shape[0]):
-        fluid_a = kind[a] == FLUID
-        found = 0
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
-                for k in range(start, end):
-                    b = order[k]
-                    if b <= a or not (fluid_a or kind[b] == FLUID):
-                        continue
-                    rx = position[a, 0] - position[b, 0]
-                    ry = position[a, 1] - position[b, 1]
-                    rz = position[a, 2] - position[b, 2]
-                    if rx * rx + ry * ry + rz * rz < support2:
-                        found += 1
-        found_per_particle[a] = found
-    return found_per_particle.sum()
-
-
 def fluid_pairs(simulation) -> int:
-    """count_fluid_pairs of the simulation's present particles."""
+    """The pairs within the support with a fluid particle in them, each once:
+    the work of the solver's pair loop. Per particle it depends on the
+    geometry (dry wall, free surface), not on the solver."""
     state = simulation.state
-    cells = simulation.neighbour_grid(state)
-    return int(count_fluid_pairs(state.position, state.kind, cells.cell_start, cells.order, cells.cell_of,
-                                 cells.shape, cells.reach, simulation.parameters.support_radius_m))
+    return count_interacting_pairs(state.position, state.kind == ParticleKind.FLUID,
+                                   simulation.parameters.support_radius_m)
 
 
 def time_floor(simulation, passes: int) -> float:
