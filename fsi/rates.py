@@ -481,8 +481,10 @@ def pair_rates(position, velocity, density, mass, kind,
                         b = order[kb]
                     else:
                         b = order[k]
+                        # boundary pairs do not interact (the list holds none); before the distance,
+                        # since a boundary particle's candidates are mostly boundary too
                         if not fluid_a and kind[b] != FLUID:
-                            continue                      # a boundary particle's candidates are mostly boundary too
+                            continue
                     # the distance first: most candidates of the cells are beyond the support
                     rx = xa - position[b, 0]
                     ry = ya - position[b, 1] if y_axis is not None else 0.0
@@ -491,8 +493,6 @@ def pair_rates(position, velocity, density, mass, kind,
                     if r2 >= support2 or r2 < 1e-24:      # outside the support, or on top of a
                         continue
                     fluid_b = kind[b] == FLUID
-                    if not (fluid_a or fluid_b):
-                        continue                          # boundary pairs do not interact
                     r = math.sqrt(r2)
                     w_ab, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
                     gx = factor * rx
