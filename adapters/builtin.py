@@ -57,7 +57,8 @@ from numba import njit
 
 from fsi.bodies import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised, to_matrix
+from fsi.rotation import (conjugate, from_matrix, from_rotation_vector, multiply, multiply_compiled, normalised,
+                          to_matrix)
 
 from .contact_solve import solve_contacts, warm_start
 from .fcl_contact import Contact, MeshContacts
@@ -401,24 +402,17 @@ def _principal_splitting(q, pi, moments, dt):
     turn about one principal axis by dt L_k / I_k, which turns pi, the
     angular momentum in the principal frame, the other way (L is fixed in
     the world). Compiled: five small turns, each a handful of products."""
-    q = q.copy()
     pi = pi.copy()
     for stage in range(5):
         axis = (0, 1, 2, 1, 0)[stage]
         angle = (1.0 if stage == 2 else 0.5) * dt * pi[axis] / moments[axis]
         half_cos = math.cos(0.5 * angle)
         half_sin = math.sin(0.5 * angle)
-        # q <- q (cos, sin e_axis): the Hamilton product with a turn about the body axis
-        w, x, y, z = q[0], q[1], q[2], q[3]
-        if axis == 0:
-            q[:] = (w * half_cos - x * half_sin, x * half_cos + w * half_sin,
-                    y * half_cos + z * half_sin, z * half_cos - y * half_sin)
-        elif axis == 1:
-            q[:] = (w * half_cos - y * half_sin, x * half_cos - z * half_sin,
-                    y * half_cos + w * half_sin, z * half_cos + x * half_sin)
-        else:
-            q[:] = (w * half_cos - z * half_sin, x * half_cos + y * half_sin,
-                    y * half_cos - x * half_sin, z * half_cos + w * half_sin)
+        # q <- q (cos, sin e_axis): a turn about the body axis
+        turn = np.zeros(4)
+        turn[0] = half_cos
+        turn[1 + axis] = half_sin
+        q = multiply_compiled(q, turn)
         # pi <- R(turn)^T pi, R's entries from the half angle as the quaternion's matrix has them
         c = 1.0 - 2.0 * half_sin * half_sin
         s = 2.0 * half_sin * half_cos

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -30,6 +31,10 @@ def multiply(p, q) -> np.ndarray:
         pw * qy - px * qz + py * qw + pz * qx,
         pw * qz + px * qy - py * qx + pz * qw,
     ])
+
+
+#: multiply for compiled callers (arrays of 4 only)
+multiply_compiled = njit(cache=True)(multiply)
 
 
 def conjugate(q) -> np.ndarray:
