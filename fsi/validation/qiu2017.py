@@ -28,6 +28,12 @@ scripts of the cases, and is completed here):
   Cd = 1.05 and Ca = 0.7 puts it on the floor by 0.3 s.)
 Both are free in the plane (x, z and rotation about y) in 2D, and in all six
 degrees of freedom in 3D.
+
+The rising block also reports `water_on_top`, reported only: the fluid
+resting on its top face (within one kernel support above it, over its
+footprint, in the block's frame), as a fraction of the block's mass, averaged
+over the run's second half. Water left on the top adds weight: a block
+carrying it floats lower and heaves slower.
 """
 from __future__ import annotations
 
@@ -40,6 +46,8 @@ import numpy as np
 from ..case import Case, CaseBuilder
 from ..config import dam_break_sound_speed
 from ..geometry import box_mesh, box_prism
+from ..particles import ParticleKind
+from ..rotation import to_matrix
 from .common import Recorder, ValidationCase, case_parameters, reference_table
 
 
@@ -63,6 +71,23 @@ class BlockConfig:
     start_gap_m: float = 0.004      # water under a block that starts on the floor (at least one dp)
     gravity_m_s2: float = 9.81
     end_time_s: float = 1.45
+
+    @property
+    def starts_on_floor(self) -> bool:
+        return self.start_centre_height_m <= 0.5 * self.block_height_m + 1e-12
+
+
+def mass_on_top(position, mass, fluid, centre, orientation_wxyz, half_extents, layer_m) -> float:
+    """Fluid mass [kg, or kg/m in 2D] on a box's top face: the particles
+    (`fluid` a boolean mask) over the face, within layer_m above it, in the
+    box's own frame (centre and orientation body -> world, half_extents
+    along its x, y, z; a 2D section's y extent is not tested)."""
+    local = (position[fluid] - centre) @ to_matrix(orientation_wxyz)     # R^T (r - R0), row by row
+    over = (np.abs(local[:, 0]) < half_extents[0]) & (local[:, 2] > half_extents[2]) & (
+        local[:, 2] < half_extents[2] + layer_m)
+    if half_extents[1] > 0.0:
+        over &= np.abs(local[:, 1]) < half_extents[1]
+    return float(mass[fluid][over].sum())
 
 
 RISING = BlockConfig(block_width_m=0.049, block_height_m=0.024, block_density_kg_m3=800.52,
@@ -110,9 +135,8 @@ class Qiu2017Block(ValidationCase):
         freeboard = math.ceil(0.05 / dp) * dp
         builder.add_fluid_block((0, 0, 0), (width, depth, level))
         builder.add_tank((0, 0, 0), (width, depth, level + freeboard))
-        resting_on_floor = c.start_centre_height_m <= 0.5 * c.block_height_m + 1e-12
         centre = (0.5 * width, 0.5 * depth,
-                  c.start_centre_height_m + (max(c.start_gap_m, dp) if resting_on_floor else 0.0))
+                  c.start_centre_height_m + (max(c.start_gap_m, dp) if c.starts_on_floor else 0.0))
         if self.dim == 3:
             mesh = box_mesh((c.block_width_m, c.block_depth_m, c.block_height_m), centre)
         else:
@@ -124,12 +148,22 @@ class Qiu2017Block(ValidationCase):
         return self.config.end_time_s
 
     def recorder(self, case: Case) -> Recorder:
+        c = self.config
+        half_extents = 0.5 * np.array([c.block_width_m, c.block_depth_m if case.parameters.dim == 3 else 0.0,
+                                       c.block_height_m])
+        layer = case.parameters.support_radius_m
+
         def measure(simulation):
             body = simulation.coupling.body_states()[0]
             # the whole rotation from the start (about y in 2D)
             w, x, y, z = body.orientation_wxyz
-            return {"block_x_m": float(body.position_m[0]), "block_y_m": float(body.position_m[2]),
-                    "block_angle_rad": float(2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w)))}
+            row = {"block_x_m": float(body.position_m[0]), "block_y_m": float(body.position_m[2]),
+                   "block_angle_rad": float(2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w)))}
+            if c.starts_on_floor:
+                state = simulation.state
+                row["water_on_top_kg"] = mass_on_top(state.position, state.mass, state.kind == ParticleKind.FLUID,
+                                                     body.position_m, body.orientation_wxyz, half_extents, layer)
+            return row
         return Recorder(measure, interval_s=0.002)
 
     def judge(self, case, recorder, summary):
@@ -144,7 +178,13 @@ class Qiu2017Block(ValidationCase):
             y_error = float("nan")
         metrics = {"y_error": y_error,
                    "max_abs_angle_deg": float(np.degrees(np.abs(recorder.column("block_angle_rad")).max()))}
-        return metrics, {"y_error": "<= 0.10 (Qiu et al. 2017 experiment)"}, y_error <= 0.10
+        reference = {"y_error": "<= 0.10 (Qiu et al. 2017 experiment)"}
+        if self.config.starts_on_floor:
+            second_half = t >= 0.5 * t[-1]
+            metrics["water_on_top"] = float(np.mean(recorder.column("water_on_top_kg")[second_half])
+                                            / case.bodies[0].mass.mass_kg)
+            reference["water_on_top"] = "reported only: fluid on the top face per block mass, second half of the run"
+        return metrics, reference, y_error <= 0.10
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
