@@ -163,3 +163,31 @@ class ValidationCase:
 
 def mean_relative_error(simulated: np.ndarray, expected: np.ndarray) -> float:
     return float(np.mean(np.abs(simulated - expected) / np.abs(expected)))
+
+
+def swing_turns(t: np.ndarray, y: np.ndarray, least_swing: float) -> list[tuple[float, float, int]]:
+    """The crests (+1) and troughs (-1) of an oscillation, as (time, value,
+    kind), alternating: a turn counts once the series has come back from it
+    by least_swing, so that noise smaller than that makes none. The series'
+    first point is never a turn."""
+    first = next((i for i in range(1, len(y)) if abs(y[i] - y[0]) >= least_swing), None)
+    if first is None:
+        return []
+    direction = 1 if y[first] > y[0] else -1      # +1: heading for a crest
+    candidate = first
+    turns = []
+    for i in range(first + 1, len(y)):
+        if (y[i] - y[candidate]) * direction >= 0:
+            candidate = i
+        elif (y[candidate] - y[i]) * direction >= least_swing:
+            turns.append((float(t[candidate]), float(y[candidate]), direction))
+            direction = -direction
+            candidate = i
+    return turns
+
+
+def swing_period(turns: list[tuple[float, float, int]]) -> float:
+    """The mean spacing of successive crests and of successive troughs
+    (nan with fewer than three turns)."""
+    spacings = [later[0] - earlier[0] for earlier, later in zip(turns, turns[2:])]
+    return float(np.mean(spacings)) if spacings else float("nan")

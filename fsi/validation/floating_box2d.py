@@ -11,11 +11,11 @@ draft_error       = |draft_sim - (rho_body / rho_water) H| / ((rho_body / rho_wa
                     halfway between the box and the side walls (highest fluid
                     particle centre + dp/2).
 heave_period_s    = mean spacing of successive downward crossings of the mean
-                    position, against the hydrostatic estimate
-                    T = 2 pi sqrt((m + m_a) / (rho g B)) with the 2D heave added
-                    mass of a floating rectangle in its high-frequency limit,
-                    m_a = rho pi B^2 / 8 (half the flat-plate value rho pi (B/2)^2).
-                    Reported, not judged: the 2D added mass depends on frequency.
+                    position, against the linear potential-flow period of the
+                    box in this tank (fsi.potential_flow): the tank's water
+                    moves with the box, and a release excites two modes about
+                    equally (0.957 s and 0.674 s at the defaults); the
+                    reference is the one excited most. Reported, not judged.
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ import numpy as np
 from ..bodies import DegreesOfFreedom
 from ..case import Case, CaseBuilder
 from ..geometry import box_prism
+from ..potential_flow import FloatingBox, Tank, TankModes, tank_modes
 from .common import Recorder, ValidationCase, case_parameters
 
 
@@ -99,13 +100,20 @@ class FloatingBox2D(ValidationCase):
 
         return Recorder(measure, interval_s=0.002)
 
-    def _expected(self):
+    def _expected_draft(self) -> float:
         c = self.config
-        ratio = c.box_density_kg_m3 / 1000.0
-        mass = c.box_density_kg_m3 * c.box_width_m * c.box_height_m
-        added = 1000.0 * math.pi * c.box_width_m ** 2 / 8
-        period = 2 * math.pi * math.sqrt((mass + added) / (1000.0 * c.gravity_m_s2 * c.box_width_m))
-        return ratio * c.box_height_m, period
+        return c.box_density_kg_m3 / 1000.0 * c.box_height_m
+
+    def _expected_modes(self, dp: float) -> TankModes:
+        c = self.config
+        depth = round(c.water_depth_m / dp) * dp
+        # the still level once the box floats at its draft: the water that
+        # the release leaves is the same volume
+        level = depth + c.box_width_m * (self._expected_draft() - c.release_draft_fraction * c.box_height_m) / c.tank_length_m
+        tank = Tank(length_m=c.tank_length_m, water_depth_m=level, gravity_m_s2=c.gravity_m_s2)
+        box = FloatingBox(length_m=c.box_width_m, height_m=c.box_height_m,
+                          relative_density=c.box_density_kg_m3 / 1000.0)
+        return tank_modes(tank, grid_spacing_m=0.05 * c.box_height_m, box=box)
 
     def judge(self, case, recorder, summary):
         c = self.config
@@ -113,7 +121,9 @@ class FloatingBox2D(ValidationCase):
         window = t >= t[-1] - c.judge_window_s
         bottom = recorder.column("box_z_m") - 0.5 * c.box_height_m
         draft = float(np.mean(recorder.column("water_level_m")[window] - bottom[window]))
-        expected_draft, expected_period = self._expected()
+        expected_draft = self._expected_draft()
+        modes = self._expected_modes(case.parameters.particle_spacing_m)
+        expected_period = modes.heave_period_s()
         z = recorder.column("box_z_m")
         mean = float(np.mean(z[window]))
         crossings = t[1:][(z[:-1] > mean) & (z[1:] <= mean)]
@@ -123,7 +133,8 @@ class FloatingBox2D(ValidationCase):
                    "heave_period_ratio": period / expected_period,
                    "final_heave_amplitude_m": float(0.5 * np.ptp(z[window]))}
         reference = {"draft_error": "<= 0.03", "draft_m": expected_draft,
-                     "heave_period_s": f"{expected_period:.3f} (hydrostatic stiffness, high-frequency added mass; reported only)"}
+                     "heave_period_s": f"{expected_period:.3f} (linear potential flow, the box in this tank; "
+                                       f"the release's share of the motion by mode: {_shares(modes)}; reported only)"}
         return metrics, reference, metrics["draft_error"] <= 0.03
 
     def plot(self, case, recorder, path: Path) -> None:
@@ -132,7 +143,7 @@ class FloatingBox2D(ValidationCase):
         import matplotlib.pyplot as plt
         c = self.config
         t = recorder.column("time_s")
-        expected_draft, _ = self._expected()
+        expected_draft = self._expected_draft()
         bottom = recorder.column("box_z_m") - 0.5 * c.box_height_m
         figure, axis = plt.subplots(figsize=(7, 4))
         axis.plot(t, recorder.column("water_level_m") - bottom, label="fsi draft")
@@ -143,3 +154,8 @@ class FloatingBox2D(ValidationCase):
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
+
+
+def _shares(modes: TankModes, least: float = 0.05) -> str:
+    shown = [(period, share) for period, share in zip(modes.periods_s, modes.heave_response) if abs(share) >= least]
+    return ", ".join(f"{period:.3f} s {share:.0%}" for period, share in shown)

@@ -33,7 +33,11 @@ The rising block also reports `water_on_top`, reported only: the fluid
 resting on its top face (within one kernel support above it, over its
 footprint, in the block's frame), as a fraction of the block's mass, averaged
 over the run's second half. Water left on the top adds weight: a block
-carrying it floats lower and heaves slower.
+carrying it floats lower and heaves slower. And it reports `heave_period_s`
+(reported only), the mean spacing of its crests and of its troughs, against
+the experiment's (0.365 s) and the linear potential-flow period of the block
+floating in this tank (fsi.potential_flow), so that an error in the clock
+reads apart from one in the level.
 """
 from __future__ import annotations
 
@@ -47,8 +51,9 @@ from ..case import Case, CaseBuilder
 from ..config import dam_break_sound_speed
 from ..geometry import box_mesh, box_prism
 from ..particles import ParticleKind
+from ..potential_flow import FloatingBox, Tank, tank_modes
 from ..rotation import to_matrix
-from .common import Recorder, ValidationCase, case_parameters, reference_table
+from .common import Recorder, ValidationCase, case_parameters, reference_table, swing_period, swing_turns
 
 
 @dataclass(frozen=True)
@@ -180,11 +185,37 @@ class Qiu2017Block(ValidationCase):
                    "max_abs_angle_deg": float(np.degrees(np.abs(recorder.column("block_angle_rad")).max()))}
         reference = {"y_error": "<= 0.10 (Qiu et al. 2017 experiment)"}
         if self.config.starts_on_floor:
+            least_swing = 0.05 * self.config.block_height_m
+            metrics["heave_period_s"] = swing_period(swing_turns(t, recorder.column("block_y_m"), least_swing))
+            reference["heave_period_s"] = (
+                f"{swing_period(swing_turns(data[:, 0], data[:, 1], least_swing)):.3f} (experiment's crests and troughs); "
+                f"{self.linear_heave_period_s(case):.3f} (linear potential flow, the block floating in this tank); "
+                "reported only")
             second_half = t >= 0.5 * t[-1]
             metrics["water_on_top"] = float(np.mean(recorder.column("water_on_top_kg")[second_half])
                                             / case.bodies[0].mass.mass_kg)
             reference["water_on_top"] = "reported only: fluid on the top face per block mass, second half of the run"
         return metrics, reference, y_error <= 0.10
+
+    def linear_heave_period_s(self, case: Case) -> float:
+        """The small-amplitude heave period of the block floating in the
+        case's tank, at the still level it floats at (the water that the
+        rise leaves is the same volume)."""
+        c = self.config
+        dp = case.parameters.particle_spacing_m
+        three_d = case.parameters.dim == 3
+        length = round(c.tank_width_m / dp) * dp
+        width = round(c.tank_depth_m / dp) * dp if three_d else 1.0
+        waterplane = c.block_width_m * (c.block_depth_m if three_d else 1.0)
+        draft = c.block_density_kg_m3 / case.parameters.reference_density_kg_m3 * c.block_height_m
+        level = round(c.water_level_m / dp) * dp - waterplane * (c.block_height_m - draft) / (length * width)
+        tank = Tank(length_m=length, water_depth_m=level, width_m=width if three_d else None,
+                    gravity_m_s2=c.gravity_m_s2)
+        block = FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
+                            relative_density=draft / c.block_height_m, width_m=c.block_depth_m if three_d else None)
+        # 4 mm in 3D: 1 % over the grid-converged 0.368 s, in 15 s; 1 mm in 2D
+        spacing = c.block_height_m / (6 if three_d else 24)
+        return tank_modes(tank, grid_spacing_m=spacing, box=block).heave_period_s()
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
