@@ -14,7 +14,7 @@ heave_period_s    = mean spacing of successive downward crossings of the mean
                     position, against the linear potential-flow period of the
                     box in this tank (fsi.potential_flow): the tank's water
                     moves with the box, and a release excites two modes about
-                    equally (0.957 s and 0.674 s at the defaults); the
+                    equally (0.956 s and 0.674 s at the defaults); the
                     reference is the one excited most. Reported, not judged.
 """
 from __future__ import annotations
