@@ -70,7 +70,7 @@ class FloatingBox2D(ValidationCase):
             artificial_viscosity_alpha=c.viscosity_alpha,
             gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2))
         builder = CaseBuilder(parameters)
-        depth = round(c.water_depth_m / dp) * dp
+        depth = self._water_depth_m(dp)
         builder.add_fluid_block((0, 0, 0), (c.tank_length_m, 0, depth))
         builder.add_tank((0, 0, 0), (c.tank_length_m, 0, depth + 2 * c.box_height_m))
         bottom = depth - c.release_draft_fraction * c.box_height_m
@@ -100,13 +100,17 @@ class FloatingBox2D(ValidationCase):
 
         return Recorder(measure, interval_s=0.002)
 
+    def _water_depth_m(self, dp: float) -> float:
+        """The still water as built, whole particle spacings deep, before the box goes in."""
+        return round(self.config.water_depth_m / dp) * dp
+
     def _expected_draft(self) -> float:
         c = self.config
         return c.box_density_kg_m3 / 1000.0 * c.box_height_m
 
     def _expected_modes(self, dp: float) -> TankModes:
         c = self.config
-        depth = round(c.water_depth_m / dp) * dp
+        depth = self._water_depth_m(dp)
         # the still level once the box floats at its draft: the water that
         # the release leaves is the same volume
         level = depth + c.box_width_m * (self._expected_draft() - c.release_draft_fraction * c.box_height_m) / c.tank_length_m

@@ -50,7 +50,6 @@ import numpy as np
 from ..case import Case, CaseBuilder
 from ..config import dam_break_sound_speed
 from ..geometry import box_mesh, box_prism
-from ..particles import ParticleKind
 from ..potential_flow import FloatingBox, Tank, tank_modes
 from ..rotation import to_matrix
 from .common import Recorder, ValidationCase, case_parameters, reference_table, swing_period, swing_turns
@@ -134,9 +133,7 @@ class Qiu2017Block(ValidationCase):
             artificial_viscosity_alpha=c.viscosity_alpha,
             gravity_m_s2=(0.0, 0.0, -c.gravity_m_s2))
         builder = CaseBuilder(parameters)
-        level = round(c.water_level_m / dp) * dp
-        width = round(c.tank_width_m / dp) * dp
-        depth = round(c.tank_depth_m / dp) * dp if self.dim == 3 else 0.0
+        width, depth, level = self._tank_as_built(dp, self.dim)
         freeboard = math.ceil(0.05 / dp) * dp
         builder.add_fluid_block((0, 0, 0), (width, depth, level))
         builder.add_tank((0, 0, 0), (width, depth, level + freeboard))
@@ -148,6 +145,13 @@ class Qiu2017Block(ValidationCase):
             mesh = box_prism(c.block_width_m, c.block_height_m, centre)
         builder.add_body("block", mesh, density_kg_m3=c.block_density_kg_m3)
         return builder.build(self.name)
+
+    def _tank_as_built(self, dp: float, dim: int) -> tuple[float, float, float]:
+        """The tank's x and y extents (y 0 in 2D) and the water level [m],
+        as whole particle spacings."""
+        c = self.config
+        depth = round(c.tank_depth_m / dp) * dp if dim == 3 else 0.0
+        return round(c.tank_width_m / dp) * dp, depth, round(c.water_level_m / dp) * dp
 
     def end_time_s(self) -> float:
         return self.config.end_time_s
@@ -166,7 +170,7 @@ class Qiu2017Block(ValidationCase):
                    "block_angle_rad": float(2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w)))}
             if c.starts_on_floor:
                 state = simulation.state
-                row["water_on_top_kg"] = mass_on_top(state.position, state.mass, state.kind == ParticleKind.FLUID,
+                row["water_on_top_kg"] = mass_on_top(state.position, state.mass, state.fluid,
                                                      body.position_m, body.orientation_wxyz, half_extents, layer)
             return row
         return Recorder(measure, interval_s=0.002)
@@ -204,11 +208,11 @@ class Qiu2017Block(ValidationCase):
         c = self.config
         dp = case.parameters.particle_spacing_m
         three_d = case.parameters.dim == 3
-        length = round(c.tank_width_m / dp) * dp
-        width = round(c.tank_depth_m / dp) * dp if three_d else 1.0
+        length, width, filled = self._tank_as_built(dp, case.parameters.dim)
+        width = width if three_d else 1.0                          # a 2D section: per metre
         waterplane = c.block_width_m * (c.block_depth_m if three_d else 1.0)
         draft = c.block_density_kg_m3 / case.parameters.reference_density_kg_m3 * c.block_height_m
-        level = round(c.water_level_m / dp) * dp - waterplane * (c.block_height_m - draft) / (length * width)
+        level = filled - waterplane * (c.block_height_m - draft) / (length * width)
         tank = Tank(length_m=length, water_depth_m=level, width_m=width if three_d else None,
                     gravity_m_s2=c.gravity_m_s2)
         block = FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
