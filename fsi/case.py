@@ -196,7 +196,8 @@ class CaseBuilder:
                       name: str | None = None) -> int:
         """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
         boundary particles `layers` deep inside its surface (default: a kernel
-        support). Fluid overlapping it is removed at build. Returns its motion
+        support). Fluid overlapping it is removed at build (in 2D the fluid's
+        first layers around it follow its outline). Returns its motion
         group (NO_GROUP when fixed)."""
         from .geometry import solid_particles
         points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
@@ -245,12 +246,25 @@ class CaseBuilder:
         self._solids.append(mesh)
         return index
 
-    def _remove_fluid_in_solids(self) -> None:
+    def _fit_fluid_to_solids(self) -> None:
         """Fluid lattice points inside a solid or closer than dp/2 to it would
-        sit on its particles: drop them."""
+        sit on its particles: drop them. In 2D the fluid's first layers around
+        each solid follow its outline instead (`fluid_fitted_to_solids_2d`)."""
         if not self._solids:
             return
-        from .geometry import overlapping
+        from .geometry import fluid_fitted_to_solids_2d, overlapping
+        if self.parameters.dim == 2:
+            # all the fluid at once: a solid between two fluid blocks gets its layers once
+            fluid_chunks = [i for i, (_, kind, _, _) in enumerate(self._chunks) if kind == ParticleKind.FLUID]
+            if not fluid_chunks:
+                return
+            fluid = np.concatenate([self._chunks[i][0] for i in fluid_chunks])
+            walls = np.concatenate([points for points, kind, _, _ in self._chunks if kind != ParticleKind.FLUID])
+            fitted = fluid_fitted_to_solids_2d(fluid, self._solids, walls, self.dp, self.parameters.wall_layers)
+            for i in fluid_chunks:
+                self._chunks[i] = (fitted if i == fluid_chunks[0] else np.zeros((0, 3)), ParticleKind.FLUID,
+                                   NO_GROUP, None)
+            return
         clearance = 0.45 * self.dp
         for i, (points, kind, group, _) in enumerate(self._chunks):
             if kind != ParticleKind.FLUID:
@@ -279,7 +293,7 @@ class CaseBuilder:
 
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
-        self._remove_fluid_in_solids()
+        self._fit_fluid_to_solids()
         if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
         positions, kinds, groups, densities, ghosts = [], [], [], [], []

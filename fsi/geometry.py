@@ -104,6 +104,10 @@ def convex_parts(mesh) -> tuple[list, str]:
     return [], "concave"
 
 
+#: offset curves keep their corners sharp up to this ratio (shapely's mitre limit)
+MITRE_LIMIT = 10.0
+
+
 def _positive(**values: float) -> None:
     for name, value in values.items():
         if not (math.isfinite(value) and value > 0):
@@ -239,12 +243,15 @@ def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
     return points, 2.0 * (closest[keep] - points)
 
 
-def _offset_curve_points(polygon, dp: float, layers: int | None) -> np.ndarray:
+def _offset_curve_points(polygon, dp: float, layers: int | None, outward: bool = False) -> np.ndarray:
+    """Points spaced dp along the curves (k + 1/2) dp inside the outline
+    (outside it when outward), k < layers (all that fit when None)."""
     import shapely
     rows = []
     k = 0
+    side = 1.0 if outward else -1.0
     while layers is None or k < layers:
-        offset = polygon.buffer(-(k + 0.5) * dp, join_style="mitre", mitre_limit=10.0)
+        offset = polygon.buffer(side * (k + 0.5) * dp, join_style="mitre", mitre_limit=MITRE_LIMIT)
         if offset.is_empty:
             break
         for part in getattr(offset, "geoms", [offset]):
@@ -257,6 +264,64 @@ def _offset_curve_points(polygon, dp: float, layers: int | None) -> np.ndarray:
                 rows.append(np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]]))
         k += 1
     return np.concatenate(rows) if rows else np.zeros((0, 3))
+
+
+def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray, dp: float,
+                              layers: int) -> np.ndarray:
+    """2D: the fluid lattice points `fluid` (M, 3) with the first `layers`
+    layers around each solid put on curves (k + 1/2) dp outside its outline,
+    as the solid's own particles lie on curves inside it.
+
+    Why: a solid's particles follow its outline wherever it lies, the fluid
+    starts on a lattice, and a lattice point closer than dp/2 to the outline
+    has to go. Where the outline falls between lattice lines the first fluid
+    layer then stands up to 1.45 dp off it instead of dp/2; the gap holds
+    (DBC and mDBC alike) and the solid acts larger by it: a fixed 10 x 10 dp
+    box submerged dp/2 off the lattice felt 1.18-1.27 rho g V. With the fitted
+    layers it feels 0.98-1.02 rho g V, as on the lattice (docs/validation.md).
+
+    The lattice points within `layers` dp of a solid (the same mitred offset)
+    give way to the fitted points; a fitted point is kept where the fluid was
+    (inside the cell of a lattice point given: not above the free surface,
+    not through a tank wall), where this solid is the nearest one, and no
+    closer than 3/4 dp to the `walls` particles (M', 3) or 1/2 dp to another
+    fitted point. Returns the new fluid points (M'', 3); the mismatch of the
+    two arrangements lies `layers` dp out, inside the fluid."""
+    import shapely
+    from scipy.spatial import cKDTree
+    if not solids or len(fluid) == 0:
+        return fluid
+    outlines = [section_polygon(mesh) for mesh in solids]
+    band = layers * dp
+    keep = np.ones(len(fluid), dtype=bool)
+    for outline in outlines:
+        grown = outline.buffer(band, join_style="mitre", mitre_limit=MITRE_LIMIT)
+        keep &= ~shapely.contains_xy(grown, fluid[:, 0], fluid[:, 2])
+    fitted = [_offset_curve_points(outline, dp, layers, outward=True) for outline in outlines]
+    candidates = np.concatenate(fitted)
+    owner = np.concatenate([np.full(len(points), j) for j, points in enumerate(fitted)])
+    if len(candidates) == 0:
+        return fluid[keep]
+    xz = shapely.points(candidates[:, 0], candidates[:, 2])
+    distance = np.stack([shapely.distance(outline, xz) for outline in outlines])
+    accept = (np.argmin(distance, axis=0) == owner) & (distance.min(axis=0) >= 0.45 * dp)
+    # inside a lattice point's cell, a hair's breadth to either side along x
+    # and z: a point on a face between two fluid cells is in, one on the
+    # free surface is not
+    cells = cKDTree(fluid)
+    for axis in (0, 2):
+        for side in (-1.0, 1.0):
+            nudged = candidates.copy()
+            nudged[:, axis] += side * 1e-6 * dp
+            accept &= cells.query(nudged, p=np.inf)[0] <= 0.5 * dp * (1.0 + 1e-9)
+    if len(walls):
+        accept &= cKDTree(walls).query(candidates)[0] >= 0.75 * dp
+    candidates = candidates[accept]
+    crowded = np.zeros(len(candidates), dtype=bool)
+    for a, b in sorted(cKDTree(candidates).query_pairs(0.5 * dp)):
+        if not crowded[a]:
+            crowded[b] = True
+    return np.concatenate([fluid[keep], candidates[~crowded]])
 
 
 def _closest_on_outline(polygon, points: np.ndarray) -> np.ndarray:

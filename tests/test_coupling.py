@@ -68,16 +68,22 @@ def test_placing_a_turned_body_turns_its_ghost_offsets_with_it():
     np.testing.assert_allclose(state.ghost_offset, [[0, 0, -0.1], [-0.2, 0, 0]], atol=1e-15)
 
 
-def test_submerged_fixed_body_feels_buoyancy_rho_g_v():
+@pytest.mark.parametrize("side, centre", [(0.1, (0.2, 0.2)),        # faces on the fluid lattice's cell faces
+                                          (0.1, (0.205, 0.205)),    # dp/2 off them in x and z
+                                          (0.105, (0.2, 0.2))])     # sides of 10.5 dp
+def test_submerged_fixed_body_feels_buoyancy_rho_g_v(side, centre):
+    """Wherever the body lies on the fluid's lattice. With the fluid's first
+    layers left on the lattice (not fitted to the outline) the two boxes off
+    it felt 1.18 and 1.25 rho g V: the gap between them and the fluid held."""
     builder = small_tank()
-    builder.add_body("held", box_prism(0.1, 0.1, (0.2, 0.0, 0.2)), density_kg_m3=2000.0, dofs=LOCKED)
+    builder.add_body("held", box_prism(side, side, (centre[0], 0.0, centre[1])), density_kg_m3=2000.0, dofs=LOCKED)
     simulation = Simulation(builder.build("buoyancy"))
     lift = []
     while simulation.time_s < 0.4:
         simulation.step()
         if simulation.time_s > 0.1:
             lift.append(simulation.coupling.last_forces[0, 2])
-    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * 0.01, rel=0.03)
+    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * side * side, rel=0.03)
 
 
 @pytest.mark.parametrize("integrator", ["verlet", "symplectic"])

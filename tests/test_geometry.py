@@ -9,7 +9,7 @@ import trimesh
 from fsi.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters
 from fsi.geometry import (box_mesh, box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties, overlapping,
-                          solid_particles)
+                          section_polygon, solid_particles)
 
 
 def test_box_mass_properties():
@@ -123,3 +123,45 @@ def test_fluid_fills_a_closed_mesh_and_avoids_solids():
     assert not overlapping(disc, fluid, 0.45 * 0.01, dim=2).any()
     removed = 40 * 30 - len(fluid)
     assert removed * 1e-4 == pytest.approx(math.pi * 0.05 ** 2, rel=0.2)
+
+
+def _fluid_around(mesh, level=0.4):
+    """The fluid of a 2D tank 0.4 m wide filled to `level` with `mesh` in it, at dp = 1 cm."""
+    builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=10.0))
+    builder.add_fluid_block((0, 0, 0), (0.4, 0, level))
+    builder.add_tank((0, 0, 0), (0.4, 0, level + 0.1))
+    builder.add_body("box", mesh, density_kg_m3=800.0)
+    case = builder.build("fitted")
+    return case.state.position[case.state.fluid]
+
+
+@pytest.mark.parametrize("side, centre", [(0.1, (0.205, 0.205)), (0.105, (0.2, 0.2)), (0.1, (0.2025, 0.2075))])
+def test_2d_fluid_meets_a_solid_at_half_a_spacing_wherever_its_outline_lies(side, centre):
+    """The first fluid layer lies dp/2 off the outline, as the solid's own
+    particles lie dp/2 inside it, and the fluid's volume is what the tank
+    holds less the solid's (on the lattice alone the first layer stood up
+    to 1.45 dp off, and the fluid was short by that gap)."""
+    dp = 0.01
+    mesh = box_prism(side, side, (centre[0], 0.0, centre[1]))
+    fluid = _fluid_around(mesh)
+    outline = section_polygon(mesh)
+    import shapely
+    points = shapely.points(fluid[:, 0], fluid[:, 2])
+    first = shapely.distance(outline, points) < dp
+    first_curve = outline.buffer(0.5 * dp, join_style="mitre").exterior     # corners kept square
+    assert shapely.distance(first_curve, points[first]).max() < 1e-9
+    assert first.sum() == pytest.approx(4 * (side + dp) / dp, abs=4)
+    assert len(fluid) * dp * dp == pytest.approx(0.4 * 0.4 - side * side, abs=20 * dp * dp)
+    pairs = fluid[:, None, [0, 2]] - fluid[None, :, [0, 2]]
+    np.fill_diagonal(pairs[:, :, 0], 1.0)
+    assert np.sqrt((pairs ** 2).sum(axis=2)).min() >= 0.5 * dp
+
+
+def test_2d_fluid_fitted_to_a_floating_body_stays_below_the_free_surface():
+    dp = 0.01
+    box = box_prism(0.105, 0.1, (0.2, 0.0, 0.3))          # top 5 cm above the 0.3 m level
+    fluid = _fluid_around(box, level=0.3)
+    assert fluid[:, 2].max() < 0.3
+    assert not overlapping(box, fluid, 0.45 * dp, dim=2).any()
+    under = fluid[(np.abs(fluid[:, 0] - 0.2) < 0.04) & (fluid[:, 2] < 0.25)]
+    assert 0.25 - under[:, 2].max() == pytest.approx(0.5 * dp, abs=1e-9)
