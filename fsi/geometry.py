@@ -284,7 +284,7 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     give way to the fitted points; a fitted point is kept where the fluid was
     (inside the cell of a lattice point given: not above the free surface,
     not through a tank wall), where this solid is the nearest one, and no
-    closer than 3/4 dp to the `walls` particles (M', 3) or 1/2 dp to another
+    closer than 3/4 dp to the `walls` particles (M', 3) or 0.6 dp to another
     fitted point. Returns the new fluid points (M'', 3); the mismatch of the
     two arrangements lies `layers` dp out, inside the fluid."""
     import shapely
@@ -318,7 +318,7 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
         accept &= cKDTree(walls).query(candidates)[0] >= 0.75 * dp
     candidates = candidates[accept]
     crowded = np.zeros(len(candidates), dtype=bool)
-    for a, b in sorted(cKDTree(candidates).query_pairs(0.5 * dp)):
+    for a, b in sorted(cKDTree(candidates).query_pairs(0.6 * dp)):
         if not crowded[a]:
             crowded[b] = True
     return np.concatenate([fluid[keep], candidates[~crowded]])

@@ -165,3 +165,25 @@ def test_2d_fluid_fitted_to_a_floating_body_stays_below_the_free_surface():
     assert not overlapping(box, fluid, 0.45 * dp, dim=2).any()
     under = fluid[(np.abs(fluid[:, 0] - 0.2) < 0.04) & (fluid[:, 2] < 0.25)]
     assert 0.25 - under[:, 2].max() == pytest.approx(0.5 * dp, abs=1e-9)
+
+
+def test_2d_fluid_between_two_solids_closer_than_its_layers_is_not_crowded():
+    """Two boxes 1.5 dp apart: both fit their first layer dp/2 off, so the
+    two layers in the gap would be dp/2 apart; one of them gives way."""
+    dp = 0.01
+    boxes = [box_prism(0.1, 0.1, (0.1425, 0.0, 0.2)), box_prism(0.1, 0.1, (0.2575, 0.0, 0.2))]
+    builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=10.0))
+    builder.add_fluid_block((0, 0, 0), (0.4, 0, 0.4))
+    builder.add_tank((0, 0, 0), (0.4, 0, 0.5))
+    for i, box in enumerate(boxes):
+        builder.add_body(f"box{i}", box, density_kg_m3=800.0)
+    case = builder.build("two boxes")
+    fluid = case.state.position[case.state.fluid]
+    assert not any(overlapping(box, fluid, 0.45 * dp, dim=2).any() for box in boxes)
+    pairs = fluid[:, None, [0, 2]] - fluid[None, :, [0, 2]]
+    np.fill_diagonal(pairs[:, :, 0], 1.0)
+    assert np.sqrt((pairs ** 2).sum(axis=2)).min() >= 0.6 * dp
+    # the water less the boxes, less at most one column along the gap and on
+    # through the fitted layers (3 dp) beyond each of its ends
+    column = 0.1 + 2 * 4 * dp
+    assert 0.4 * 0.4 - 2 * 0.01 - column * dp <= len(fluid) * dp * dp <= 0.4 * 0.4 - 2 * 0.01
