@@ -277,8 +277,9 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     has to go. Where the outline falls between lattice lines the first fluid
     layer then stands up to 1.45 dp off it instead of dp/2; the gap holds
     (DBC and mDBC alike) and the solid acts larger by it: a fixed 10 x 10 dp
-    box submerged dp/2 off the lattice felt 1.18-1.27 rho g V. With the fitted
-    layers it feels 0.98-1.02 rho g V, as on the lattice (docs/validation.md).
+    box submerged dp/2 off the lattice felt 1.18-1.25 rho g V with DBC and
+    1.13-1.18 with mDBC. With the fitted layers it feels 0.98-1.02 rho g V,
+    as on the lattice (docs/validation.md).
 
     The lattice points within `layers` dp of a solid (the same mitred offset)
     give way to the fitted points; a fitted point is kept where the fluid was
