@@ -125,14 +125,21 @@ def test_fluid_fills_a_closed_mesh_and_avoids_solids():
     assert removed * 1e-4 == pytest.approx(math.pi * 0.05 ** 2, rel=0.2)
 
 
-def _fluid_around(mesh, level=0.4):
-    """The fluid of a 2D tank 0.4 m wide filled to `level` with `mesh` in it, at dp = 1 cm."""
+def _fluid_around(*meshes, level=0.4):
+    """The fluid of a 2D tank 0.4 m wide filled to `level` with the meshes in it, at dp = 1 cm."""
     builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=10.0))
     builder.add_fluid_block((0, 0, 0), (0.4, 0, level))
     builder.add_tank((0, 0, 0), (0.4, 0, level + 0.1))
-    builder.add_body("box", mesh, density_kg_m3=800.0)
+    for i, mesh in enumerate(meshes):
+        builder.add_body(f"body{i}", mesh, density_kg_m3=800.0)
     case = builder.build("fitted")
     return case.state.position[case.state.fluid]
+
+
+def _closest_pair(points) -> float:
+    """The least distance between two of the 2D points (x, z)."""
+    from scipy.spatial import cKDTree
+    return float(cKDTree(points[:, [0, 2]]).query(points[:, [0, 2]], k=2)[0][:, 1].min())
 
 
 @pytest.mark.parametrize("side, centre", [(0.1, (0.205, 0.205)), (0.105, (0.2, 0.2)), (0.1, (0.2025, 0.2075))])
@@ -152,9 +159,7 @@ def test_2d_fluid_meets_a_solid_at_half_a_spacing_wherever_its_outline_lies(side
     assert shapely.distance(first_curve, points[first]).max() < 1e-9
     assert first.sum() == pytest.approx(4 * (side + dp) / dp, abs=4)
     assert len(fluid) * dp * dp == pytest.approx(0.4 * 0.4 - side * side, abs=20 * dp * dp)
-    pairs = fluid[:, None, [0, 2]] - fluid[None, :, [0, 2]]
-    np.fill_diagonal(pairs[:, :, 0], 1.0)
-    assert np.sqrt((pairs ** 2).sum(axis=2)).min() >= 0.5 * dp
+    assert _closest_pair(fluid) >= 0.5 * dp
 
 
 def test_2d_fluid_fitted_to_a_floating_body_stays_below_the_free_surface():
@@ -172,17 +177,9 @@ def test_2d_fluid_between_two_solids_closer_than_its_layers_is_not_crowded():
     two layers in the gap would be dp/2 apart; one of them gives way."""
     dp = 0.01
     boxes = [box_prism(0.1, 0.1, (0.1425, 0.0, 0.2)), box_prism(0.1, 0.1, (0.2575, 0.0, 0.2))]
-    builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=10.0))
-    builder.add_fluid_block((0, 0, 0), (0.4, 0, 0.4))
-    builder.add_tank((0, 0, 0), (0.4, 0, 0.5))
-    for i, box in enumerate(boxes):
-        builder.add_body(f"box{i}", box, density_kg_m3=800.0)
-    case = builder.build("two boxes")
-    fluid = case.state.position[case.state.fluid]
+    fluid = _fluid_around(*boxes)
     assert not any(overlapping(box, fluid, 0.45 * dp, dim=2).any() for box in boxes)
-    pairs = fluid[:, None, [0, 2]] - fluid[None, :, [0, 2]]
-    np.fill_diagonal(pairs[:, :, 0], 1.0)
-    assert np.sqrt((pairs ** 2).sum(axis=2)).min() >= 0.6 * dp
+    assert _closest_pair(fluid) >= 0.6 * dp
     # the water less the boxes, less at most one column along the gap and on
     # through the fitted layers (3 dp) beyond each of its ends
     column = 0.1 + 2 * 4 * dp
