@@ -145,7 +145,7 @@ def tank_modes(tank: Tank, grid_spacing_m: float, box: FloatingBox | None = None
     # the box leaves, so that the water keeps the still level's volume
     start = np.full(surfaces + 1, -waterplane / grid.surface_area.sum())
     start[surfaces] = 1.0
-    share = np.linalg.solve(vectors, start) * vectors[surfaces]
+    share = np.linalg.lstsq(vectors, start, rcond=1e-8)[0] * vectors[surfaces]
     moving = omega2 > 1e-9 * np.abs(omega2).max()     # not the volume-changing null mode
     order = np.argsort(omega2[moving])
     return TankModes(periods_s=(2 * np.pi / np.sqrt(omega2[moving]))[order],

@@ -55,6 +55,24 @@ def test_the_rising_blocks_heave_period_converges_with_the_grid():
     assert fine.heave_period_s() > 1.3 * bare
 
 
+def test_twin_sloshing_modes_either_side_of_the_box_leave_the_heave_shares_whole():
+    """A box centred in its tank has water on either side of it whose
+    sloshing modes come in near-equal pairs. For this box (205 x 105 mm,
+    the floating box case's tank) the eigenvectors of one such pair, at
+    0.127 s, came out nearly parallel: solving for the release's shares
+    gave them +-1.5e9 and made 0.127 s "the mode excited most". The shares
+    must stay whole: each within [-1, 1], summing to 1, and the heave period
+    that of a box 5 mm smaller."""
+    tank = Tank(length_m=1.2, water_depth_m=0.25 + 0.205 * (0.0525 - 0.042) / 1.2)
+    modes = tank_modes(tank, grid_spacing_m=0.05 * 0.105, box=FloatingBox(length_m=0.205, height_m=0.105,
+                                                                           relative_density=0.5))
+    assert np.abs(modes.heave_response).max() <= 1.0
+    assert modes.heave_response.sum() == pytest.approx(1.0, abs=0.01)
+    smaller = tank_modes(Tank(length_m=1.2, water_depth_m=0.25 + 0.2 * 0.0105 / 1.2), grid_spacing_m=0.05 * 0.105,
+                         box=FloatingBox(length_m=0.2, height_m=0.105, relative_density=0.5))
+    assert modes.heave_period_s() == pytest.approx(smaller.heave_period_s(), rel=0.005)
+
+
 @pytest.mark.parametrize("tank_change, box_change, message", [
     ({}, dict(relative_density=1.2), "does not float"),
     ({}, dict(length_m=0.2), "inside the tank"),
