@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 import trimesh
 
 from fsi.case import CaseBuilder
@@ -152,7 +153,6 @@ def test_2d_fluid_meets_a_solid_at_half_a_spacing_wherever_its_outline_lies(side
     mesh = box_prism(side, side, (centre[0], 0.0, centre[1]))
     fluid = _fluid_around(mesh)
     outline = section_polygon(mesh)
-    import shapely
     points = shapely.points(fluid[:, 0], fluid[:, 2])
     first = shapely.distance(outline, points) < dp
     first_curve = outline.buffer(0.5 * dp, join_style="mitre").exterior     # corners kept square

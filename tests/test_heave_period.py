@@ -63,14 +63,17 @@ def test_twin_sloshing_modes_either_side_of_the_box_leave_the_heave_shares_whole
     gave them +-1.5e9 and made 0.127 s "the mode excited most". The shares
     must stay whole: each within [-1, 1], summing to 1, and the heave period
     that of a box 5 mm smaller."""
-    tank = Tank(length_m=1.2, water_depth_m=0.25 + 0.205 * (0.0525 - 0.042) / 1.2)
-    modes = tank_modes(tank, grid_spacing_m=0.05 * 0.105, box=FloatingBox(length_m=0.205, height_m=0.105,
-                                                                           relative_density=0.5))
+    def floating(length_m, height_m=0.105, tank_m=1.2, water_m=0.25):
+        # the box released at 0.4 of its height in 0.25 m of water, as the
+        # floating box case: the still level with it floating at 0.5
+        level = water_m + length_m * (0.5 - 0.4) * height_m / tank_m
+        return tank_modes(Tank(length_m=tank_m, water_depth_m=level), grid_spacing_m=0.05 * height_m,
+                          box=FloatingBox(length_m=length_m, height_m=height_m, relative_density=0.5))
+
+    modes = floating(0.205)
     assert np.abs(modes.heave_response).max() <= 1.0
     assert modes.heave_response.sum() == pytest.approx(1.0, abs=0.01)
-    smaller = tank_modes(Tank(length_m=1.2, water_depth_m=0.25 + 0.2 * 0.0105 / 1.2), grid_spacing_m=0.05 * 0.105,
-                         box=FloatingBox(length_m=0.2, height_m=0.105, relative_density=0.5))
-    assert modes.heave_period_s() == pytest.approx(smaller.heave_period_s(), rel=0.005)
+    assert modes.heave_period_s() == pytest.approx(floating(0.2).heave_period_s(), rel=0.005)
 
 
 @pytest.mark.parametrize("tank_change, box_change, message", [
