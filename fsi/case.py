@@ -84,6 +84,8 @@ class CaseBuilder:
         self._containers: list[Container] = []
         self._solids: list[object] = []          # meshes that fluid must not overlap
         self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
+        # chunk index -> (M,) m^dim: the water a fitted fluid particle stands for, where not dp^dim
+        self._water_shares: dict[int, np.ndarray] = {}
 
     @property
     def dp(self) -> float:
@@ -260,10 +262,12 @@ class CaseBuilder:
                 return
             fluid = np.concatenate([self._chunks[i][0] for i in fluid_chunks])
             walls = np.concatenate([points for points, kind, _, _ in self._chunks if kind != ParticleKind.FLUID])
-            fitted = fluid_fitted_to_solids_2d(fluid, self._solids, walls, self.dp, self.parameters.wall_layers)
+            fitted, shares = fluid_fitted_to_solids_2d(fluid, self._solids, walls, self.dp,
+                                                       self.parameters.wall_layers)
             for i in fluid_chunks:
                 self._chunks[i] = (fitted if i == fluid_chunks[0] else np.zeros((0, 3)), ParticleKind.FLUID,
                                    NO_GROUP, None)
+            self._water_shares = {fluid_chunks[0]: shares}
             return
         clearance = 0.45 * self.dp
         for i, (points, kind, group, _) in enumerate(self._chunks):
@@ -296,12 +300,15 @@ class CaseBuilder:
         self._fit_fluid_to_solids()
         if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
-        positions, kinds, groups, densities, ghosts = [], [], [], [], []
+        positions, kinds, groups, densities, ghosts, masses = [], [], [], [], [], []
         starts = np.cumsum([0] + [len(points) for points, _, _, _ in self._chunks])
         structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
                       for name, chunks in self._structure_chunks.items()}
         mdbc = p.wall_treatment == WallTreatment.MDBC
-        for points, kind, group, ghost in self._chunks:
+        for i, (points, kind, group, ghost) in enumerate(self._chunks):
+            shares = self._water_shares.get(i)
+            masses.append(np.full(len(points), p.particle_mass_kg) if shares is None
+                          else p.reference_density_kg_m3 * shares)
             if mdbc:                                   # plain DBC walls keep no ghost nodes
                 ghosts.append(np.zeros_like(points) if ghost is None else ghost)
             positions.append(points)
@@ -314,7 +321,7 @@ class CaseBuilder:
                 densities.append(np.full(len(points), p.reference_density_kg_m3))
         position = np.concatenate(positions)
         state = ParticleState.from_arrays(position, np.zeros_like(position), np.concatenate(densities),
-                                          p.particle_mass_kg, np.concatenate(kinds), np.concatenate(groups),
+                                          np.concatenate(masses), np.concatenate(kinds), np.concatenate(groups),
                                           np.concatenate(ghosts) if mdbc else np.zeros((0, 3)),
                                           reference_positions=bool(self._bodies or self._motions))
         if domain is None:

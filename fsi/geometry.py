@@ -267,7 +267,7 @@ def _offset_curve_points(polygon, dp: float, layers: int | None, outward: bool =
 
 
 def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray, dp: float,
-                              layers: int) -> np.ndarray:
+                              layers: int) -> tuple[np.ndarray, np.ndarray]:
     """2D: the fluid lattice points `fluid` (M, 3) with the first `layers`
     layers around each solid put on curves (k + 1/2) dp outside its outline,
     as the solid's own particles lie on curves inside it.
@@ -286,12 +286,23 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     (inside the cell of a lattice point given: not above the free surface,
     not through a tank wall), where this solid is the nearest one, and no
     closer than 3/4 dp to the `walls` particles (M', 3) or 0.6 dp to another
-    fitted point. Returns the new fluid points (M'', 3); the mismatch of the
-    two arrangements lies `layers` dp out, inside the fluid."""
+    fitted point. The mismatch of the two arrangements lies `layers` dp out,
+    inside the fluid.
+
+    Returns the new fluid points (M'', 3) and the water area each one stands
+    for (M'',) m^2 (per metre of depth), which sets its mass: dp^2 on the
+    lattice, its share of the water (`water_shares_2d`) within 1.5 dp of the
+    band. Why: where a face parallel to the lattice lines misses them by a
+    fraction of dp, the band's `layers` layers of fitted points fill a
+    fraction more or less than `layers` spacings of water. At dp^2 each, the
+    water under a box held at its floating draft weighed that fraction of a
+    layer too much or too little, and the box felt 0.965 (bottom dp/4 below
+    a lattice line) or 1.044 (dp/4 above) of rho g B draft; with the shares
+    0.997 and 0.999."""
     import shapely
     from scipy.spatial import cKDTree
     if not solids or len(fluid) == 0:
-        return fluid
+        return fluid, np.full(len(fluid), dp * dp)
     outlines = [section_polygon(mesh) for mesh in solids]
     band = layers * dp
     keep = np.ones(len(fluid), dtype=bool)
@@ -302,7 +313,7 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     candidates = np.concatenate(fitted)
     owner = np.concatenate([np.full(len(points), j) for j, points in enumerate(fitted)])
     if len(candidates) == 0:
-        return fluid[keep]
+        return fluid[keep], water_shares_2d(fluid[keep], fluid, outlines, dp, within_m=(layers + 1.5) * dp)
     xz = shapely.points(candidates[:, 0], candidates[:, 2])
     distance = np.stack([shapely.distance(outline, xz) for outline in outlines])
     accept = (np.argmin(distance, axis=0) == owner) & (distance.min(axis=0) >= 0.45 * dp)
@@ -322,7 +333,43 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     for a, b in sorted(cKDTree(candidates).query_pairs(0.6 * dp)):
         if not crowded[a]:
             crowded[b] = True
-    return np.concatenate([fluid[keep], candidates[~crowded]])
+    points = np.concatenate([fluid[keep], candidates[~crowded]])
+    return points, water_shares_2d(points, fluid, outlines, dp, within_m=(layers + 1.5) * dp)
+
+
+def water_shares_2d(points: np.ndarray, lattice: np.ndarray, outlines: list, dp: float,
+                    within_m: float, samples_per_dp: int = 20) -> np.ndarray:
+    """(M,) m^2: the water area each of the 2D fluid `points` (M, 3) stands
+    for. A point within `within_m` of an outline gets its Voronoi cell among
+    the points, clipped to the water: the cells of the `lattice` points
+    (L, 3), which tile the water as laid out, less the solids' `outlines`.
+    The others keep dp^2, their lattice cell. The shares of the points near
+    the solids thus add up to the water there, however the points lie.
+
+    The cells are measured by sampling the water `samples_per_dp` times per
+    spacing along each axis and giving each sample to its nearest point
+    (to 1/400 of a cell at the default; polygon overlays of the lattice's
+    cocircular Voronoi cells proved fragile)."""
+    import shapely
+    from scipy.spatial import cKDTree
+    shares = np.full(len(points), dp * dp)
+    solid = shapely.union_all(outlines)
+    # mitred, as the fitted band is: its corners reach further out
+    near = shapely.contains_xy(solid.buffer(within_m, join_style="mitre", mitre_limit=MITRE_LIMIT),
+                               points[:, 0], points[:, 2])
+    if not near.any():
+        return shares
+    # two spacings beyond the points that get a share: their cells are whole
+    sampled = solid.buffer(within_m + 2 * dp, join_style="mitre", mitre_limit=MITRE_LIMIT)
+    cells = lattice[shapely.contains_xy(sampled, lattice[:, 0], lattice[:, 2])][:, [0, 2]]
+    offsets = ((np.arange(samples_per_dp) + 0.5) / samples_per_dp - 0.5) * dp
+    grid = np.stack(np.meshgrid(offsets, offsets), axis=-1).reshape(-1, 2)
+    samples = (cells[:, None, :] + grid[None, :, :]).reshape(-1, 2)
+    samples = samples[~shapely.contains_xy(solid, samples[:, 0], samples[:, 1])]
+    owner = cKDTree(points[:, [0, 2]]).query(samples)[1]
+    counts = np.bincount(owner, minlength=len(points))
+    shares[near] = counts[near] * (dp / samples_per_dp) ** 2
+    return shares
 
 
 def _closest_on_outline(polygon, points: np.ndarray) -> np.ndarray:

@@ -86,6 +86,25 @@ def test_submerged_fixed_body_feels_buoyancy_rho_g_v(side, centre):
     assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * side * side, rel=0.03)
 
 
+@pytest.mark.parametrize("bottom", [0.3475, 0.3525])     # a quarter spacing below and above a lattice line
+def test_body_held_through_the_surface_feels_the_water_it_displaces(bottom):
+    """A box held at a draft, as a floating one rides, feels rho g B draft.
+    Its bottom misses the fluid lattice's lines, so the fitted layers under it
+    hold a quarter layer too many or too few; with every fluid particle at
+    rho0 dp^2 it felt 0.965 and 1.044 of that (fsi.geometry.water_shares_2d)."""
+    builder = small_tank()
+    width, height, level = 0.1, 0.1, 0.4
+    builder.add_body("held", box_prism(width, height, (0.2, 0.0, bottom + 0.5 * height)), density_kg_m3=500.0,
+                     dofs=LOCKED)
+    simulation = Simulation(builder.build("draft"))
+    lift = []
+    while simulation.time_s < 0.4:
+        simulation.step()
+        if simulation.time_s > 0.1:
+            lift.append(simulation.coupling.last_forces[0, 2])
+    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * width * (level - bottom), rel=0.02)
+
+
 @pytest.mark.parametrize("integrator", ["verlet", "symplectic"])
 def test_fluid_and_free_body_conserve_linear_momentum_without_gravity(integrator):
     """No walls, no gravity: a slab of water thrown at a free body. Every pair

@@ -126,14 +126,19 @@ def test_fluid_fills_a_closed_mesh_and_avoids_solids():
     assert removed * 1e-4 == pytest.approx(math.pi * 0.05 ** 2, rel=0.2)
 
 
-def _fluid_around(*meshes, level=0.4):
-    """The fluid of a 2D tank 0.4 m wide filled to `level` with the meshes in it, at dp = 1 cm."""
+def _tank_around(*meshes, level=0.4):
+    """A 2D tank 0.4 m wide filled to `level` with the meshes in it, at dp = 1 cm."""
     builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=0.01, sound_speed_m_s=10.0))
     builder.add_fluid_block((0, 0, 0), (0.4, 0, level))
     builder.add_tank((0, 0, 0), (0.4, 0, level + 0.1))
     for i, mesh in enumerate(meshes):
         builder.add_body(f"body{i}", mesh, density_kg_m3=800.0)
-    case = builder.build("fitted")
+    return builder.build("fitted")
+
+
+def _fluid_around(*meshes, level=0.4):
+    """The fluid positions (M, 3) of `_tank_around`."""
+    case = _tank_around(*meshes, level=level)
     return case.state.position[case.state.fluid]
 
 
@@ -160,6 +165,38 @@ def test_2d_fluid_meets_a_solid_at_half_a_spacing_wherever_its_outline_lies(side
     assert first.sum() == pytest.approx(4 * (side + dp) / dp, abs=4)
     assert len(fluid) * dp * dp == pytest.approx(0.4 * 0.4 - side * side, abs=20 * dp * dp)
     assert _closest_pair(fluid) >= 0.5 * dp
+
+
+def _turned_box():
+    box = box_prism(0.1, 0.06, (0.2, 0.0, 0.2))
+    box.apply_transform(trimesh.transformations.rotation_matrix(0.5, [0, 1, 0], [0.2, 0.0, 0.2]))
+    return box
+
+
+@pytest.mark.parametrize("solid, level", [
+    (lambda: box_prism(0.1, 0.1, (0.205, 0.0, 0.205)), 0.4),       # dp/2 off the lattice
+    (lambda: box_prism(0.105, 0.105, (0.2, 0.0, 0.2)), 0.4),       # sides of 10.5 dp
+    (lambda: box_prism(0.105, 0.1, (0.2, 0.0, 0.3)), 0.3),         # through the surface, bottom dp/4 off
+    (lambda: cylinder_prism(0.1, (0.2, 0.0, 0.2)), 0.4),
+    (_turned_box, 0.4)], ids=["box_off_lattice", "box_of_10.5_dp", "box_through_surface", "cylinder", "turned_box"])
+def test_2d_fluid_near_a_solid_weighs_the_water_it_fills(solid, level):
+    """The fitted fluid's masses add up to rho0 times the water less the
+    solid, to a hair, wherever the points lie; the lattice away from it keeps
+    rho0 dp^2. At rho0 dp^2 each, the 10.5 dp box's fluid weighed 16 of them
+    too much, and the box through the surface 2.5 (its water a layer short
+    or long by a quarter under it)."""
+    dp, rho0 = 0.01, 1000.0
+    mesh = solid()
+    case = _tank_around(mesh, level=level)
+    state = case.state
+    mass = state.mass[state.fluid].astype(float)
+    below = shapely.box(0.0, 0.0, 0.4, level)
+    water = 0.4 * level - section_polygon(mesh).intersection(below).area
+    assert mass.sum() / rho0 == pytest.approx(water, abs=0.05 * dp * dp)
+    position = state.position[state.fluid]
+    far = shapely.distance(section_polygon(mesh), shapely.points(position[:, 0], position[:, 2])) > 6 * dp
+    np.testing.assert_allclose(mass[far], rho0 * dp * dp, rtol=1e-6)
+    assert 0.5 * rho0 * dp * dp < mass.min() and mass.max() < 1.6 * rho0 * dp * dp
 
 
 def test_2d_fluid_fitted_to_a_floating_body_stays_below_the_free_surface():
