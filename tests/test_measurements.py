@@ -31,6 +31,25 @@ def test_gauges_find_the_still_water_surface_and_a_dry_line_reads_nan():
     assert headline["g_max_depth_m"] == pytest.approx(depth, abs=0.25 * dp)
 
 
+def test_gauges_read_a_stirred_surface_at_its_mean_level():
+    """The top layer moved up and down by up to 0.2 dp (zero mean): the
+    gauges' mean reads the still level within 0.02 dp. The highest particle
+    near a line + dp/2, which floating_box2d read before, was 0.06-0.14 dp
+    high on the same surfaces."""
+    dp, depth = 0.01, 0.2
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.5, 0, depth)).add_tank((0, 0, 0), (0.5, 0, 0.5)).build("t")
+    state = case.state
+    top = state.fluid & (state.position[:, 2] > depth - dp)
+    stir = np.random.default_rng(1).uniform(-0.2, 0.2, top.sum()) * dp
+    state.position[top, 2] += stir - stir.mean()
+    simulation = Simulation(case)
+    lines = np.arange(0.1, 0.4, dp)
+    gauges = SurfaceGauges("g", np.stack([lines, np.zeros_like(lines)], axis=1), 0.0, 0.45)
+    elevation = gauges.sample(simulation, _cells(simulation))["elevation_m"]
+    assert np.mean(elevation) == pytest.approx(depth, abs=0.02 * dp)
+
+
 def test_the_load_on_a_wall_of_still_water_is_hydrostatic():
     """A named block closing a tank of still water takes rho g H^2 / 2 per metre
     (DBC walls read the pressure a fraction of dp off: a few per cent)."""

@@ -7,9 +7,12 @@ about its equilibrium until radiation and viscosity damp it out.
 
 draft_error       = |draft_sim - (rho_body / rho_water) H| / ((rho_body / rho_water) H),
                     draft_sim = mean water level - mean box bottom over the last
-                    `judge_window_s`; the water level is read by two gauges
-                    halfway between the box and the side walls (highest fluid
-                    particle centre + dp/2).
+                    `judge_window_s`; the water level is read halfway between
+                    the box and each side wall, the mean of five wave gauges a
+                    spacing apart (fsi.measurements.SurfaceGauges: where the
+                    fluid's kernel fraction falls to one half). The highest
+                    particle + dp/2 read 0.75 mm (0.075 dp) high once the
+                    surface particles had stirred.
 heave_period_s    = mean spacing of successive downward crossings of the mean
                     position, against the linear potential-flow period of the
                     box in this tank (fsi.potential_flow): the tank's water
@@ -28,6 +31,8 @@ import numpy as np
 from ..bodies import DegreesOfFreedom
 from ..case import Case, CaseBuilder
 from ..geometry import box_prism
+from ..measurements import SurfaceGauges
+from ..neighbors import CellList
 from ..potential_flow import FloatingBox, Tank, TankModes, tank_modes
 from .common import Recorder, ValidationCase, case_parameters
 
@@ -85,16 +90,16 @@ class FloatingBox2D(ValidationCase):
     def recorder(self, case: Case) -> Recorder:
         c = self.config
         dp = case.parameters.particle_spacing_m
-        gauges = [0.25 * (c.tank_length_m - c.box_width_m), c.tank_length_m - 0.25 * (c.tank_length_m - c.box_width_m)]
+        halfway = 0.25 * (c.tank_length_m - c.box_width_m)
+        lines = np.concatenate([centre + dp * np.arange(-2, 3) for centre in (halfway, c.tank_length_m - halfway)])
+        top = self._water_depth_m(dp) + c.box_height_m
+        gauges = SurfaceGauges("water_level", np.stack([lines, np.zeros_like(lines)], axis=1), np.zeros_like(lines), top)
 
         def measure(simulation):
-            state = simulation.state
-            fluid = state.fluid
-            x = state.position[fluid, 0]
-            z = state.position[fluid, 2]
-            levels = [float(z[np.abs(x - g) < 2 * dp].max()) + 0.5 * dp for g in gauges]
+            cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
+            level = float(np.mean(gauges.sample(simulation, cells)["elevation_m"]))
             body = simulation.coupling.body_states()[0]
-            return {"water_level_m": float(np.mean(levels)), "box_z_m": float(body.position_m[2]),
+            return {"water_level_m": level, "box_z_m": float(body.position_m[2]),
                     "box_vz_m_s": float(body.linear_velocity_m_s[2]),
                     "fluid_force_z_n_per_m": float(simulation.coupling.last_forces[0, 2])}
 
