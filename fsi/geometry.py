@@ -296,9 +296,9 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     fraction of dp, the band's `layers` layers of fitted points fill a
     fraction more or less than `layers` spacings of water. At dp^2 each, the
     water under a box held at its floating draft weighed that fraction of a
-    layer too much or too little, and the box felt 0.965 (bottom dp/4 below
-    a lattice line) or 1.044 (dp/4 above) of rho g B draft; with the shares
-    0.997 and 0.999."""
+    layer too much or too little, and the box felt 0.959 (bottom dp/4 below
+    a lattice line) or 1.039 (dp/4 above) of rho g B draft; with the shares
+    0.996 and 0.998."""
     import shapely
     from scipy.spatial import cKDTree
     if not solids or len(fluid) == 0:

@@ -91,7 +91,7 @@ def test_body_held_through_the_surface_feels_the_water_it_displaces(bottom):
     """A box held at a draft, as a floating one rides, feels rho g B draft.
     Its bottom misses the fluid lattice's lines, so the fitted layers under it
     hold a quarter layer too many or too few; with every fluid particle at
-    rho0 dp^2 it felt 0.965 and 1.044 of that (fsi.geometry.water_shares_2d)."""
+    rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.geometry.water_shares_2d)."""
     builder = small_tank()
     width, height, level = 0.1, 0.1, 0.4
     builder.add_body("held", box_prism(width, height, (0.2, 0.0, bottom + 0.5 * height)), density_kg_m3=500.0,
