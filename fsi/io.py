@@ -10,7 +10,8 @@ Layout of RUN.h5
   /frames/NNNNNN    one group per output frame, attrs time_s, step, removed_fluid;
                     datasets (N = particles in that frame, gzip-compressed, chunked):
       position (N,3) m, velocity (N,3) m/s, density (N,) kg/m^3, pressure (N,) Pa,
-      kind (N,) int8 (fsi.particles.ParticleKind: 0 fluid, 1 fixed wall,
+      mass (N,) kg (per metre of depth in 2D; rho0 dp^dim on the lattice, the
+      water's share beside a 2D solid: fsi.geometry.water_shares_2d), kind (N,) int8 (fsi.particles.ParticleKind: 0 fluid, 1 fixed wall,
       2 moving wall, 3 body), group (N,) int32 (body or motion index, -1 none),
       identity (N,) int32 (index at t = 0: follow a particle across frames)
   /bodies           every coupling step (every time step), B = free bodies, attrs names (JSON):
@@ -102,7 +103,7 @@ _COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
 
 #: per-frame particle datasets: (name, XDMF attribute type or None for the geometry)
 FRAME_FIELDS = (("position", None), ("velocity", "Vector"), ("density", "Scalar"), ("pressure", "Scalar"),
-                ("kind", "Scalar"), ("group", "Scalar"), ("identity", "Scalar"))
+                ("mass", "Scalar"), ("kind", "Scalar"), ("group", "Scalar"), ("identity", "Scalar"))
 
 
 class RunWriter:
@@ -186,7 +187,7 @@ class RunWriter:
         group.attrs["leaked_fluid"] = simulation.leaked_fluid
         data = {"position": state.position, "velocity": state.velocity, "density": state.density,
                 "pressure": pressure(state.density, p.reference_density_kg_m3, p.tait_b_pa, p.eos_gamma),
-                "kind": state.kind, "group": state.group, "identity": state.identity}
+                "mass": state.mass, "kind": state.kind, "group": state.group, "identity": state.identity}
         for name, _ in FRAME_FIELDS:
             group.create_dataset(name, data=data[name], **_COMPRESSION)
         self._frame_index += 1

@@ -38,6 +38,9 @@ def test_run_writes_hdf5_frames_and_summary(capsys, tmp_path):
         last = f["frames"][frames[-1]]
         n = last["position"].shape[0]
         assert last["velocity"].shape == (n, 3) and last["pressure"].shape == (n,)
+        first = f["frames"][frames[0]]
+        fluid_mass = [frame["mass"][frame["kind"][...] == 0].sum() for frame in (first, last)]
+        assert fluid_mass[1] == pytest.approx(fluid_mass[0]) and fluid_mass[0] > 0
         assert np.abs(last["velocity"][...]).max() > 0
         assert "time_s" in f["series"]["dambreak2d"]
     summary = json.loads((tmp_path / "summary.json").read_text())
