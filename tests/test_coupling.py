@@ -68,6 +68,21 @@ def test_placing_a_turned_body_turns_its_ghost_offsets_with_it():
     np.testing.assert_allclose(state.ghost_offset, [[0, 0, -0.1], [-0.2, 0, 0]], atol=1e-15)
 
 
+def _lift_on_held_box(width, height, centre, until_s=0.4, after_s=0.1):
+    """The fluid's vertical force [N/m] on a box held still in the small tank,
+    averaged over after_s < t < until_s."""
+    builder = small_tank()
+    builder.add_body("held", box_prism(width, height, (centre[0], 0.0, centre[1])), density_kg_m3=2000.0,
+                     dofs=LOCKED)
+    simulation = Simulation(builder.build("held"))
+    lift = []
+    while simulation.time_s < until_s:
+        simulation.step()
+        if simulation.time_s > after_s:
+            lift.append(simulation.coupling.last_forces[0, 2])
+    return float(np.mean(lift))
+
+
 @pytest.mark.parametrize("side, centre", [(0.1, (0.2, 0.2)),        # faces on the fluid lattice's cell faces
                                           (0.1, (0.205, 0.205)),    # dp/2 off them in x and z
                                           (0.105, (0.2, 0.2))])     # sides of 10.5 dp
@@ -75,15 +90,7 @@ def test_submerged_fixed_body_feels_buoyancy_rho_g_v(side, centre):
     """Wherever the body lies on the fluid's lattice. With the fluid's first
     layers left on the lattice (not fitted to the outline) the two boxes off
     it felt 1.18 and 1.25 rho g V: the gap between them and the fluid held."""
-    builder = small_tank()
-    builder.add_body("held", box_prism(side, side, (centre[0], 0.0, centre[1])), density_kg_m3=2000.0, dofs=LOCKED)
-    simulation = Simulation(builder.build("buoyancy"))
-    lift = []
-    while simulation.time_s < 0.4:
-        simulation.step()
-        if simulation.time_s > 0.1:
-            lift.append(simulation.coupling.last_forces[0, 2])
-    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * side * side, rel=0.03)
+    assert _lift_on_held_box(side, side, centre) == pytest.approx(1000.0 * 9.81 * side * side, rel=0.03)
 
 
 @pytest.mark.parametrize("bottom", [0.3475, 0.3525])     # a quarter spacing below and above a lattice line
@@ -92,17 +99,9 @@ def test_body_held_through_the_surface_feels_the_water_it_displaces(bottom):
     Its bottom misses the fluid lattice's lines, so the fitted layers under it
     hold a quarter layer too many or too few; with every fluid particle at
     rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.geometry.water_shares_2d)."""
-    builder = small_tank()
     width, height, level = 0.1, 0.1, 0.4
-    builder.add_body("held", box_prism(width, height, (0.2, 0.0, bottom + 0.5 * height)), density_kg_m3=500.0,
-                     dofs=LOCKED)
-    simulation = Simulation(builder.build("draft"))
-    lift = []
-    while simulation.time_s < 0.4:
-        simulation.step()
-        if simulation.time_s > 0.1:
-            lift.append(simulation.coupling.last_forces[0, 2])
-    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * width * (level - bottom), rel=0.02)
+    lift = _lift_on_held_box(width, height, (0.2, bottom + 0.5 * height))
+    assert lift == pytest.approx(1000.0 * 9.81 * width * (level - bottom), rel=0.02)
 
 
 @pytest.mark.parametrize("integrator", ["verlet", "symplectic"])
