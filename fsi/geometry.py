@@ -337,6 +337,10 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     return points, water_shares_2d(points, fluid, outlines, dp, within_m=(layers + 1.5) * dp)
 
 
+#: lattice cells sampled at once by water_shares_2d (2,000 x 400 samples: about 40 MB)
+SHARE_CELLS_PER_BATCH = 2000
+
+
 def water_shares_2d(points: np.ndarray, lattice: np.ndarray, outlines: list, dp: float,
                     within_m: float, samples_per_dp: int = 20) -> np.ndarray:
     """(M,) m^2: the water area each of the 2D fluid `points` (M, 3) stands
@@ -362,12 +366,17 @@ def water_shares_2d(points: np.ndarray, lattice: np.ndarray, outlines: list, dp:
     # two spacings beyond the points that get a share: their cells are whole
     sampled = solid.buffer(within_m + 2 * dp, join_style="mitre", mitre_limit=MITRE_LIMIT)
     cells = lattice[shapely.contains_xy(sampled, lattice[:, 0], lattice[:, 2])][:, [0, 2]]
+    # a cell counted once where two fluid blocks overlap
+    _, first = np.unique(np.round(cells / dp * 1e6).astype(np.int64), axis=0, return_index=True)
+    cells = cells[np.sort(first)]
     offsets = ((np.arange(samples_per_dp) + 0.5) / samples_per_dp - 0.5) * dp
     grid = np.stack(np.meshgrid(offsets, offsets), axis=-1).reshape(-1, 2)
-    samples = (cells[:, None, :] + grid[None, :, :]).reshape(-1, 2)
-    samples = samples[~shapely.contains_xy(solid, samples[:, 0], samples[:, 1])]
-    owner = cKDTree(points[:, [0, 2]]).query(samples)[1]
-    counts = np.bincount(owner, minlength=len(points))
+    tree = cKDTree(points[:, [0, 2]])
+    counts = np.zeros(len(points), dtype=np.int64)
+    for start in range(0, len(cells), SHARE_CELLS_PER_BATCH):      # memory bounded for scenes of many solids
+        samples = (cells[start:start + SHARE_CELLS_PER_BATCH, None, :] + grid[None, :, :]).reshape(-1, 2)
+        samples = samples[~shapely.contains_xy(solid, samples[:, 0], samples[:, 1])]
+        counts += np.bincount(tree.query(samples)[1], minlength=len(points))
     shares[near] = counts[near] * (dp / samples_per_dp) ** 2
     return shares
 
