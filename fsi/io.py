@@ -11,7 +11,8 @@ Layout of RUN.h5
                     datasets (N = particles in that frame, gzip-compressed, chunked):
       position (N,3) m, velocity (N,3) m/s, density (N,) kg/m^3, pressure (N,) Pa,
       mass (N,) kg (per metre of depth in 2D; rho0 dp^dim on the lattice, the
-      water's share beside a 2D solid: fsi.geometry.water_shares_2d), kind (N,) int8 (fsi.particles.ParticleKind: 0 fluid, 1 fixed wall,
+      water's share beside a 2D solid: fsi.geometry.water_shares_2d),
+      kind (N,) int8 (fsi.particles.ParticleKind: 0 fluid, 1 fixed wall,
       2 moving wall, 3 body), group (N,) int32 (body or motion index, -1 none),
       identity (N,) int32 (index at t = 0: follow a particle across frames)
   /bodies           every coupling step (every time step), B = free bodies, attrs names (JSON):

@@ -35,7 +35,7 @@ def test_gauges_read_a_stirred_surface_at_its_mean_level():
     """The top layer moved up and down by up to 0.2 dp (zero mean): the
     gauges' mean reads the still level within 0.02 dp. The highest particle
     near a line + dp/2, which floating_box2d read before, was 0.06-0.14 dp
-    high on the same surfaces."""
+    high on such surfaces."""
     dp, depth = 0.01, 0.2
     p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0)
     case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.5, 0, depth)).add_tank((0, 0, 0), (0.5, 0, 0.5)).build("t")
