@@ -84,8 +84,6 @@ class CaseBuilder:
         self._containers: list[Container] = []
         self._solids: list[object] = []          # meshes that fluid must not overlap
         self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
-        # chunk index -> (M,) m^dim: the water a fitted fluid particle stands for, where not dp^dim
-        self._water_shares: dict[int, np.ndarray] = {}
 
     @property
     def dp(self) -> float:
@@ -248,18 +246,20 @@ class CaseBuilder:
         self._solids.append(mesh)
         return index
 
-    def _fit_fluid_to_solids(self) -> None:
+    def _fit_fluid_to_solids(self) -> dict[int, np.ndarray]:
         """Fluid lattice points inside a solid or closer than dp/2 to it would
         sit on its particles: drop them. In 2D the fluid's first layers around
-        each solid follow its outline instead (`fluid_fitted_to_solids_2d`)."""
+        each solid follow its outline instead (`fluid_fitted_to_solids_2d`).
+        Returns, by chunk index, the water (M,) m^dim each particle of a
+        fitted fluid chunk stands for; other chunks' particles stand for dp^dim."""
         if not self._solids:
-            return
+            return {}
         from .geometry import fluid_fitted_to_solids_2d, overlapping
         if self.parameters.dim == 2:
             # all the fluid at once: a solid between two fluid blocks gets its layers once
             fluid_chunks = [i for i, (_, kind, _, _) in enumerate(self._chunks) if kind == ParticleKind.FLUID]
             if not fluid_chunks:
-                return
+                return {}
             fluid = np.concatenate([self._chunks[i][0] for i in fluid_chunks])
             walls = np.concatenate([points for points, kind, _, _ in self._chunks if kind != ParticleKind.FLUID])
             fitted, shares = fluid_fitted_to_solids_2d(fluid, self._solids, walls, self.dp,
@@ -267,8 +267,7 @@ class CaseBuilder:
             for i in fluid_chunks:
                 self._chunks[i] = (fitted if i == fluid_chunks[0] else np.zeros((0, 3)), ParticleKind.FLUID,
                                    NO_GROUP, None)
-            self._water_shares = {fluid_chunks[0]: shares}
-            return
+            return {fluid_chunks[0]: shares}
         clearance = 0.45 * self.dp
         for i, (points, kind, group, _) in enumerate(self._chunks):
             if kind != ParticleKind.FLUID:
@@ -277,6 +276,7 @@ class CaseBuilder:
             for mesh in self._solids:
                 keep &= ~overlapping(mesh, points, clearance, self.parameters.dim)
             self._chunks[i] = (points[keep], kind, group, None)
+        return {}
 
     def _hydrostatic_pressure(self, points: np.ndarray, kind: int) -> np.ndarray:
         """p = rho0 |g| (surface - z) under each fluid block's surface; a
@@ -297,7 +297,7 @@ class CaseBuilder:
 
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
-        self._fit_fluid_to_solids()
+        water_shares = self._fit_fluid_to_solids()
         if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
         positions, kinds, groups, densities, ghosts, masses = [], [], [], [], [], []
@@ -306,7 +306,7 @@ class CaseBuilder:
                       for name, chunks in self._structure_chunks.items()}
         mdbc = p.wall_treatment == WallTreatment.MDBC
         for i, (points, kind, group, ghost) in enumerate(self._chunks):
-            shares = self._water_shares.get(i)
+            shares = water_shares.get(i)
             masses.append(np.full(len(points), p.particle_mass_kg) if shares is None
                           else p.reference_density_kg_m3 * shares)
             if mdbc:                                   # plain DBC walls keep no ghost nodes

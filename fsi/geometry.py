@@ -312,8 +312,6 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     fitted = [_offset_curve_points(outline, dp, layers, outward=True) for outline in outlines]
     candidates = np.concatenate(fitted)
     owner = np.concatenate([np.full(len(points), j) for j, points in enumerate(fitted)])
-    if len(candidates) == 0:
-        return fluid[keep], water_shares_2d(fluid[keep], fluid, outlines, dp, within_m=(layers + 1.5) * dp)
     xz = shapely.points(candidates[:, 0], candidates[:, 2])
     distance = np.stack([shapely.distance(outline, xz) for outline in outlines])
     accept = (np.argmin(distance, axis=0) == owner) & (distance.min(axis=0) >= 0.45 * dp)
