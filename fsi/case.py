@@ -9,6 +9,7 @@ so the effective DBC wall, halfway between the two, lies on s.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,6 +44,16 @@ def whole_spacings(length_m: float, dp: float) -> float:
     return max(1, round(length_m / dp)) * dp
 
 
+class _Chunk(NamedTuple):
+    """Particles the builder has laid out, of one kind and group."""
+
+    points: np.ndarray                     # (M, 3) [m]
+    kind: int                              # ParticleKind
+    group: int
+    ghost: np.ndarray | None = None        # (M, 3) mDBC ghost offsets [m]; fluid has none
+    volume: float | np.ndarray | None = None   # [m^dim] each particle stands for; None: dp^dim
+
+
 @dataclass
 class _FluidBlock:
     lower: np.ndarray
@@ -74,15 +85,14 @@ class Case:
 class CaseBuilder:
     def __init__(self, parameters: SPHParameters):
         self.parameters = parameters
-        # (points, kind, group, ghost offsets); fluid has no ghost nodes (None)
-        self._chunks: list[tuple[np.ndarray, int, int, np.ndarray | None]] = []
+        self._chunks: list[_Chunk] = []
         self._fluid_blocks: list[_FluidBlock] = []
         self._motions: dict[int, PrescribedMotion] = {}
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
         self._tank_slabs: list[tuple[str, np.ndarray, np.ndarray]] = []     # name, lower, upper corner [m]
         self._containers: list[Container] = []
-        self._solids: list[object] = []          # meshes that fluid must not overlap
+        self._solids: list[tuple[object, int]] = []     # (mesh, its chunk): solids that fluid must not overlap
         self._structure_chunks: dict[str, list[int]] = {}   # name -> indices into _chunks
 
     @property
@@ -108,7 +118,7 @@ class CaseBuilder:
     def add_fluid_block(self, lower, upper) -> "CaseBuilder":
         lower, upper = self._box(lower, upper)
         points = lattice(lower, upper, self.dp, self.parameters.dim)
-        self._chunks.append((points, ParticleKind.FLUID, NO_GROUP, None))
+        self._chunks.append(_Chunk(points, ParticleKind.FLUID, NO_GROUP))
         self._fluid_blocks.append(_FluidBlock(lower, upper))
         return self
 
@@ -136,7 +146,7 @@ class CaseBuilder:
         # the vertex, the fluid particle in each bottom corner of the rising-block
         # tank sank into the floor at t = 0.09 s; with DBC there none leaks
         ghost[np.count_nonzero(ghost, axis=1) == 3] = 0.0
-        self._chunks.append((wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, ghost))
+        self._chunks.append(_Chunk(wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, ghost))
         self._containers.append(Container(inner_lower.copy(), inner_upper.copy(), thickness))
         # the same walls as convex slabs, for the rigid-body backends' contact
         slabs = [(outer_lower, np.array([outer_upper[0], outer_upper[1], inner_lower[2]]))]
@@ -176,7 +186,8 @@ class CaseBuilder:
         if motion is not None:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
-        self._chunks.append((points, kind, group, _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
+        self._chunks.append(_Chunk(points, kind, group,
+                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
         self._name_structure(name)
         return group
 
@@ -185,7 +196,7 @@ class CaseBuilder:
         surface height for the hydrostatic start, defaults to the mesh top."""
         from .geometry import fluid_inside
         points = fluid_inside(mesh, self.dp, self.parameters.dim)
-        self._chunks.append((points, ParticleKind.FLUID, NO_GROUP, None))
+        self._chunks.append(_Chunk(points, ParticleKind.FLUID, NO_GROUP))
         lower, upper = mesh.bounds.copy()
         if surface_level_m is not None:
             upper[2] = surface_level_m
@@ -199,7 +210,7 @@ class CaseBuilder:
         support). Fluid overlapping it is removed at build (in 2D the fluid's
         first layers around it follow its outline). Returns its motion
         group (NO_GROUP when fixed)."""
-        from .geometry import solid_particles
+        from .geometry import solid_particle_volume, solid_particles
         points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
                                         layers if layers is not None else self.parameters.wall_layers,
                                         what=name or "structure")
@@ -208,9 +219,10 @@ class CaseBuilder:
         if motion is not None:
             group, kind = len(self._motions), ParticleKind.MOVING_BOUNDARY
             self._motions[group] = motion
-        self._chunks.append((points, kind, group, ghost))
+        self._solids.append((mesh, len(self._chunks)))
+        self._chunks.append(_Chunk(points, kind, group, ghost,
+                                   solid_particle_volume(mesh, self.dp, self.parameters.dim)))
         self._name_structure(name)
-        self._solids.append(mesh)
         self._statics.append((name or f"structure {len(self._statics)}", mesh))
         return group
 
@@ -224,7 +236,7 @@ class CaseBuilder:
         support deep (or `filled`). In 2D the body is kept in the x-z plane
         whatever `dofs` says. asleep_until_wet: see RigidBodySpec. Returns the
         body index."""
-        from .geometry import mass_properties, solid_particles
+        from .geometry import mass_properties, solid_particle_volume, solid_particles
         dim = self.parameters.dim
         if any(spec.name == name for spec in self._bodies):
             raise ConfigError(f"two bodies are named {name!r}")
@@ -242,41 +254,39 @@ class CaseBuilder:
             asleep_until_wet=asleep_until_wet,
             initial_state=BodyState(mass.centre_of_mass_m, linear_velocity_m_s=velocity_m_s,
                                     angular_velocity_rad_s=angular_velocity_rad_s)))
-        self._chunks.append((points, ParticleKind.BODY_BOUNDARY, index, ghost))
-        self._solids.append(mesh)
+        self._solids.append((mesh, len(self._chunks)))
+        self._chunks.append(_Chunk(points, ParticleKind.BODY_BOUNDARY, index, ghost,
+                                   solid_particle_volume(mesh, self.dp, dim)))
         return index
 
     def _fit_fluid_to_solids(self) -> dict[int, np.ndarray]:
-        """Fluid lattice points inside a solid or closer than dp/2 to it would
-        sit on its particles: drop them. In 2D the fluid's first layers around
-        each solid follow its outline instead (`fluid_fitted_to_solids_2d`).
-        Returns, by chunk index, the water (M,) m^dim each particle of a
-        fitted fluid chunk stands for; other chunks' particles stand for dp^dim."""
-        if not self._solids:
+        """The fluid's first layers around each solid follow it
+        (`fluid_fitted_to_solids_2d`: on curves along its outline;
+        `fluid_fitted_to_solids_3d`: on its own lattice), instead of the
+        lattice points closer than dp/2 to it being dropped. Returns, by chunk
+        index, the water (M,) m^dim each particle of the fitted fluid chunk
+        stands for; other chunks' particles stand for their `_Chunk.volume`."""
+        from .geometry import fluid_fitted_to_solids_2d, fluid_fitted_to_solids_3d
+        # all the fluid at once: a solid between two fluid blocks gets its layers once
+        fluid_chunks = [i for i, chunk in enumerate(self._chunks) if chunk.kind == ParticleKind.FLUID]
+        if not self._solids or not fluid_chunks:
             return {}
-        from .geometry import fluid_fitted_to_solids_2d, overlapping
+        fluid = np.concatenate([self._chunks[i].points for i in fluid_chunks])
+        walls = [i for i, chunk in enumerate(self._chunks) if chunk.kind != ParticleKind.FLUID]
+        wall_points = np.concatenate([self._chunks[i].points for i in walls])
+        meshes = [mesh for mesh, _ in self._solids]
+        layers = self.parameters.wall_layers
         if self.parameters.dim == 2:
-            # all the fluid at once: a solid between two fluid blocks gets its layers once
-            fluid_chunks = [i for i, (_, kind, _, _) in enumerate(self._chunks) if kind == ParticleKind.FLUID]
-            if not fluid_chunks:
-                return {}
-            fluid = np.concatenate([self._chunks[i][0] for i in fluid_chunks])
-            walls = np.concatenate([points for points, kind, _, _ in self._chunks if kind != ParticleKind.FLUID])
-            fitted, shares = fluid_fitted_to_solids_2d(fluid, self._solids, walls, self.dp,
-                                                       self.parameters.wall_layers)
-            for i in fluid_chunks:
-                self._chunks[i] = (fitted if i == fluid_chunks[0] else np.zeros((0, 3)), ParticleKind.FLUID,
-                                   NO_GROUP, None)
-            return {fluid_chunks[0]: shares}
-        clearance = 0.45 * self.dp
-        for i, (points, kind, group, _) in enumerate(self._chunks):
-            if kind != ParticleKind.FLUID:
-                continue
-            keep = np.ones(len(points), dtype=bool)
-            for mesh in self._solids:
-                keep &= ~overlapping(mesh, points, clearance, self.parameters.dim)
-            self._chunks[i] = (points[keep], kind, group, None)
-        return {}
+            fitted, shares = fluid_fitted_to_solids_2d(fluid, meshes, wall_points, self.dp, layers)
+        else:
+            solid_of_chunk = {chunk: j for j, (_, chunk) in enumerate(self._solids)}
+            wall_solid = np.concatenate([np.full(len(self._chunks[i].points), solid_of_chunk.get(i, -1))
+                                         for i in walls])
+            fitted, shares = fluid_fitted_to_solids_3d(fluid, meshes, wall_points, wall_solid, self.dp, layers)
+        for i in fluid_chunks:
+            self._chunks[i] = _Chunk(fitted if i == fluid_chunks[0] else np.zeros((0, 3)), ParticleKind.FLUID,
+                                     NO_GROUP)
+        return {fluid_chunks[0]: shares}
 
     def _hydrostatic_pressure(self, points: np.ndarray, kind: int) -> np.ndarray:
         """p = rho0 |g| (surface - z) under each fluid block's surface; a
@@ -298,17 +308,17 @@ class CaseBuilder:
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
         water_shares = self._fit_fluid_to_solids()
-        if not any(kind == ParticleKind.FLUID and len(points) for points, kind, _, _ in self._chunks):
+        if not any(chunk.kind == ParticleKind.FLUID and len(chunk.points) for chunk in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
         positions, kinds, groups, densities, ghosts, masses = [], [], [], [], [], []
-        starts = np.cumsum([0] + [len(points) for points, _, _, _ in self._chunks])
+        starts = np.cumsum([0] + [len(chunk.points) for chunk in self._chunks])
         structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
                       for name, chunks in self._structure_chunks.items()}
         mdbc = p.wall_treatment == WallTreatment.MDBC
-        for i, (points, kind, group, ghost) in enumerate(self._chunks):
-            shares = water_shares.get(i)
-            masses.append(np.full(len(points), p.particle_mass_kg) if shares is None
-                          else p.reference_density_kg_m3 * shares)
+        for i, (points, kind, group, ghost, volume) in enumerate(self._chunks):
+            volume = water_shares.get(i, volume)
+            masses.append(np.full(len(points), p.particle_mass_kg) if volume is None
+                          else np.broadcast_to(p.reference_density_kg_m3 * volume, (len(points),)))
             if mdbc:                                   # plain DBC walls keep no ghost nodes
                 ghosts.append(np.zeros_like(points) if ghost is None else ghost)
             positions.append(points)

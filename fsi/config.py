@@ -178,8 +178,10 @@ class SPHParameters:
     @property
     def particle_mass_kg(self) -> float:
         """rho0 dp^dim [kg] (per metre of depth in 2D): a lattice particle's.
-        In 2D the fluid fitted around a solid carries its share of the water
-        instead (fsi.geometry.water_shares_2d), so ParticleState.mass varies."""
+        The fluid fitted around a solid carries its share of the water instead
+        (fsi.geometry.water_shares_2d, water_shares_3d), and a 3D solid's
+        particles their cell of its fitted lattice (fsi.geometry.solid_lattice),
+        so ParticleState.mass varies."""
         return self.reference_density_kg_m3 * self.particle_spacing_m ** self.dim
 
     @property

@@ -165,18 +165,18 @@ def mass_properties(mesh, dim: int, density_kg_m3: float | None = None, mass_kg:
     return MassProperties(mass_kg=density_kg_m3 * volume, centre_of_mass_m=centre, inertia_kg_m2=inertia)
 
 
-def lattice_points(lower, upper, dp: float, dim: int, origin=None) -> np.ndarray:
-    """(M, 3) lattice points origin + (k + 1/2) dp inside the box [lower, upper]
-    (y = 0 in 2D). origin None: the lattice centred in the box, so that
-    opposite faces are inset alike (dp/2 where an extent is a whole number of
-    dp, up to dp otherwise). A lattice from the lower corner put the particles
-    of Qiu's 49 mm block at dp = 4 mm 0.5 mm off its centre of mass, and the
-    fluid's pressure on them tilted it from the start."""
+def lattice_points(lower, upper, spacing, dim: int, origin=None) -> np.ndarray:
+    """(M, 3) lattice points origin + (k + 1/2) spacing inside the box [lower,
+    upper] (y = 0 in 2D); spacing [m] one number or one per axis. origin None:
+    the lattice centred in the box, so that opposite faces are inset alike
+    (spacing/2 where an extent is a whole number of spacings, up to a spacing
+    otherwise)."""
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
+    spacing = np.broadcast_to(np.asarray(spacing, dtype=float), (3,))
     if origin is None:
         extent = upper - lower
-        origin = lower + 0.5 * (extent - np.floor(extent / dp + 1e-9) * dp)
+        origin = lower + 0.5 * (extent - np.floor(extent / spacing + 1e-9) * spacing)
     else:
         origin = np.asarray(origin, dtype=float)
     axes = []
@@ -184,12 +184,35 @@ def lattice_points(lower, upper, dp: float, dim: int, origin=None) -> np.ndarray
         if dim == 2 and d == 1:
             axes.append(np.zeros(1))
             continue
-        first = math.floor((lower[d] - origin[d]) / dp) - 1
-        last = math.ceil((upper[d] - origin[d]) / dp) + 1
-        values = origin[d] + (np.arange(first, last) + 0.5) * dp
+        first = math.floor((lower[d] - origin[d]) / spacing[d]) - 1
+        last = math.ceil((upper[d] - origin[d]) / spacing[d]) + 1
+        values = origin[d] + (np.arange(first, last) + 0.5) * spacing[d]
         axes.append(values[(values >= lower[d]) & (values <= upper[d])])
     grid = np.meshgrid(*axes, indexing="ij")
     return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def solid_lattice(mesh, dp: float) -> tuple[np.ndarray, np.ndarray]:
+    """3D: the lattice a solid's particles lie on, fitted to its bounding box:
+    along each axis n = extent / dp rounded (at least 1) cells of extent / n,
+    so that the cells tile the box: a box's particles lie half a cell inside
+    each face, and its fluid's first layer half a cell outside
+    (`fluid_fitted_to_solids_3d`).
+    Returns (origin: the box's lower corner, spacing (3,) [m]).
+
+    Why not a lattice of spacing dp: where an extent is not a whole number of
+    dp its particles' hull is smaller than the body (the rising block's
+    49 x 48 x 24 mm at dp = 3.06 mm: 85 % of its volume)."""
+    lower, upper = mesh.bounds
+    extent = upper - lower
+    cells = np.maximum(1, np.floor(extent / dp + 0.5))
+    return np.asarray(lower, dtype=float), extent / cells
+
+
+def solid_particle_volume(mesh, dp: float, dim: int) -> float:
+    """[m^dim] the volume (area in 2D) one of a solid's particles stands
+    for: dp^2 along the 2D outline's curves, its lattice cell in 3D."""
+    return dp ** 2 if dim == 2 else float(np.prod(solid_lattice(mesh, dp)[1]))
 
 
 def signed_distance(mesh, points: np.ndarray) -> np.ndarray:
@@ -211,7 +234,7 @@ def section_polygon(mesh, what: str = "mesh"):
     return polygon
 
 
-def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
+def solid_particles(mesh, dp: float, dim: int, layers: int | None,
                     what: str = "body") -> tuple[np.ndarray, np.ndarray]:
     """Boundary particles of a solid, `layers` dp deep inside its surface (the
     whole solid when layers is None), and each one's ghost offset (to its
@@ -221,8 +244,9 @@ def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
     along each curve, so a curved body's particle surface lies where its
     outline is (a lattice would put some particles almost on the outline and
     so make the body look bigger). For a rectangle of whole-dp sides this is
-    the lattice. 3D: the points inside the mesh of a lattice centred in its
-    bounding box (`lattice_points`), or aligned to `origin`.
+    the lattice. 3D: the points inside the mesh of the lattice fitted to its
+    bounding box (`solid_lattice`); the fluid's first layers around it
+    continue that lattice (`fluid_fitted_to_solids_3d`).
     Returns (points (M, 3), ghost_offsets (M, 3))."""
     require_volume(mesh, what)
     if dim == 2:
@@ -233,7 +257,8 @@ def solid_particles(mesh, dp: float, dim: int, layers: int | None, origin=None,
         closest = _closest_on_outline(outline, points)
         return points, 2.0 * (closest - points)
     lower, upper = mesh.bounds
-    candidates = lattice_points(lower, upper, dp, dim, origin)
+    origin, spacing = solid_lattice(mesh, dp)
+    candidates = lattice_points(lower, upper, spacing, dim, origin)
     inside = candidates[mesh.contains(candidates)] if len(candidates) else candidates
     if len(inside) == 0:
         raise ConfigError(f"{what} is thinner than dp = {dp} m: no lattice point lies inside it")
@@ -337,6 +362,8 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
 
 #: lattice cells sampled at once by water_shares_2d (2,000 x 400 samples: about 40 MB)
 SHARE_CELLS_PER_BATCH = 2000
+#: samples taken at once by water_shares_3d (about 25 MB of positions)
+SHARE_SAMPLES_PER_BATCH = 1_000_000
 
 
 def water_shares_2d(points: np.ndarray, lattice: np.ndarray, outlines: list, dp: float,
@@ -376,6 +403,162 @@ def water_shares_2d(points: np.ndarray, lattice: np.ndarray, outlines: list, dp:
         samples = samples[~shapely.contains_xy(solid, samples[:, 0], samples[:, 1])]
         counts += np.bincount(tree.query(samples)[1], minlength=len(points))
     shares[near] = counts[near] * (dp / samples_per_dp) ** 2
+    return shares
+
+
+def fluid_fitted_to_solids_3d(fluid: np.ndarray, solids: list, walls: np.ndarray, wall_solid: np.ndarray,
+                              dp: float, layers: int) -> tuple[np.ndarray, np.ndarray]:
+    """3D: the fluid lattice points `fluid` (M, 3) with those within `layers`
+    dp of a solid (meshes `solids`) replaced by that solid's own lattice
+    (`solid_lattice`) continued outside it, so that its first fluid layer
+    lies one of its cells off its particles wherever it stands.
+
+    Why: with the fluid's lattice points cut at 0.45 dp, a solid whose faces
+    miss the fluid's lattice had its first fluid layer up to 1.45 dp off
+    them, and the gap held. A box held still under water felt 1.12 rho g V
+    dp/2 off the lattice in x and y, and 1.44 at 10.5 x 10.5 x 6.5 dp
+    (docs/validation.md, stop 29).
+
+    A fitted point is kept where it lies outside its solid and within
+    (layers - 1/2) dp of it, where the fluid was (inside the cell of a
+    lattice point given: not above the free surface, not through a tank
+    wall), where this solid is the nearest, no closer than 3/4 dp to a
+    particle of the `walls` (M', 3) other than its own solid's (`wall_solid`
+    (M',): the index into `solids` of each wall particle's solid, -1 for
+    none) and no closer than 0.6 dp to a fitted point kept before it. The
+    lattice points give way within that reach, and beyond it where a fitted
+    point is closer than 0.6 dp: on a face the two arrangements then meet
+    about a spacing apart, and at edges and corners, where the reach is
+    rounded and the fitted layers are not, the lattice fills the rest.
+
+    Returns the new fluid points (M'', 3) and the water volume each stands
+    for (M'',) m^3 (`water_shares_3d`: dp^3 on the lattice, its share of the
+    water within 1.5 dp of the band): where the two lattices meet, and where
+    a face misses the fluid's lattice by a fraction of dp, the points at
+    rho0 dp^3 each would weigh more or less than the water they fill, as in
+    2D (`fluid_fitted_to_solids_2d`)."""
+    from scipy.spatial import cKDTree
+    volume = dp ** 3
+    if not solids or len(fluid) == 0:
+        return fluid, np.full(len(fluid), volume)
+    reach = (layers - 0.5) * dp + 1e-6 * dp        # the fitted layers' outer limit
+    candidates, owner = [], []
+    for j, mesh in enumerate(solids):
+        origin, spacing = solid_lattice(mesh, dp)
+        lower, upper = mesh.bounds
+        points = lattice_points(lower - reach, upper + reach, spacing, 3, origin)
+        outside = _distance_outside_signed(mesh, points, reach)
+        points = points[(outside > 0.0) & (outside <= reach)]
+        candidates.append(points)
+        owner.append(np.full(len(points), j))
+    candidates, owner = np.concatenate(candidates), np.concatenate(owner)
+    distance = np.stack([np.clip(_distance_outside_signed(mesh, candidates, reach), 0.0, None)
+                         for mesh in solids])
+    accept = np.argmin(distance, axis=0) == owner
+    # inside a lattice point's cell, a hair's breadth to either side along
+    # each axis: a point on a face between two fluid cells is in, one on the
+    # free surface is not
+    cells = cKDTree(fluid)
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            nudged = candidates.copy()
+            nudged[:, axis] += side * 1e-6 * dp
+            accept &= cells.query(nudged, p=np.inf)[0] <= 0.5 * dp * (1.0 + 1e-9)
+    if len(walls):
+        near_walls = cKDTree(walls).query_ball_point(candidates, 0.75 * dp)
+        accept &= np.array([all(wall_solid[k] == j for k in near) for near, j in zip(near_walls, owner)],
+                           dtype=bool)
+    candidates = candidates[accept]
+    crowded = np.zeros(len(candidates), dtype=bool)
+    for a, b in sorted(cKDTree(candidates).query_pairs(0.6 * dp)):
+        if not crowded[a]:
+            crowded[b] = True
+    fitted = candidates[~crowded]
+    # the lattice gives way inside the fitted layers' reach, and beyond it
+    # wherever a fitted point is closer than 0.6 dp: at a solid's edges and
+    # corners the reach is rounded where the fitted layers are not
+    keep = np.ones(len(fluid), dtype=bool)
+    for mesh in solids:
+        keep &= _distance_outside_signed(mesh, fluid, reach) > reach
+    if len(fitted):
+        keep[keep] = cKDTree(fitted).query(fluid[keep])[0] >= 0.6 * dp
+    points = np.concatenate([fluid[keep], fitted])
+    return points, water_shares_3d(points, fluid, solids, dp, within_m=(layers + 1.5) * dp)
+
+
+def _distance_outside_signed(mesh, points: np.ndarray, reach_m: float) -> np.ndarray:
+    """Signed distance [m] of each point from the solid's surface, positive
+    outside; +inf beyond reach_m of its bounding box (not computed there)."""
+    result = np.full(len(points), np.inf)
+    lower, upper = mesh.bounds
+    near = np.flatnonzero(np.all((points >= lower - reach_m) & (points <= upper + reach_m), axis=1))
+    result[near] = -signed_distance(mesh, points[near])
+    return result
+
+
+def _inside(mesh, points: np.ndarray) -> np.ndarray:
+    """Mask of the points inside the closed mesh: by the faces' planes of its
+    convex parts (`convex_parts`: a box, a cylinder, a structure of boxes),
+    by ray tests where it is concave (slow: about 30,000 points a second);
+    only points within its bounding box are tested."""
+    result = np.zeros(len(points), dtype=bool)
+    lower, upper = mesh.bounds
+    box = np.flatnonzero(np.all((points >= lower) & (points <= upper), axis=1))
+    if len(box) == 0:
+        return result
+    parts, _ = convex_parts(mesh)
+    if not parts:
+        result[box] = mesh.contains(points[box])
+        return result
+    for part in parts:
+        normals = part.face_normals
+        planes = np.unique(np.round(np.column_stack(
+            [normals, np.einsum("ij,ij->i", normals, part.triangles[:, 0])]), 12), axis=0)
+        for start in range(0, len(box), 100_000):
+            chunk = box[start:start + 100_000]
+            result[chunk] |= np.all(points[chunk] @ planes[:, :3].T <= planes[:, 3], axis=1)
+    return result
+
+
+def water_shares_3d(points: np.ndarray, lattice: np.ndarray, solids: list, dp: float,
+                    within_m: float, samples_per_dp: int = 8) -> np.ndarray:
+    """(M,) m^3: the water volume each of the 3D fluid `points` (M, 3) stands
+    for; as `water_shares_2d`, with the solids as meshes and the cells
+    sampled samples_per_dp^3 times (512 at the default: a share to about
+    1/100 of a cell where a Voronoi face crosses it). Only the samples of
+    cells that a solid's surface may cross are tested against it."""
+    from scipy.spatial import cKDTree
+    shares = np.full(len(points), dp ** 3)
+    near = np.zeros(len(points), dtype=bool)
+    for mesh in solids:
+        near |= overlapping(mesh, points, within_m)
+    if not near.any():
+        return shares
+    # the cells within reach of the points that get a share, a spacing beyond
+    # them (their Voronoi cells end about dp/2 out), each cell once where two
+    # fluid blocks overlap
+    _, first = np.unique(np.round(lattice / dp * 1e6).astype(np.int64), axis=0, return_index=True)
+    cells = lattice[np.sort(first)]
+    reach = within_m + dp
+    depth = np.stack([-_distance_outside_signed(mesh, cells, reach) for mesh in solids])   # + inside
+    half_diagonal = 0.5 * math.sqrt(3.0) * dp
+    cells_reached = (depth > -reach).any(axis=0) & ~(depth > half_diagonal).any(axis=0)
+    crossed = np.abs(depth[:, cells_reached]) <= half_diagonal        # (solids, cells): may cross
+    cells = cells[cells_reached]
+    offsets = ((np.arange(samples_per_dp) + 0.5) / samples_per_dp - 0.5) * dp
+    grid = np.stack(np.meshgrid(offsets, offsets, offsets), axis=-1).reshape(-1, 3)
+    tree = cKDTree(points)
+    counts = np.zeros(len(points), dtype=np.int64)
+    batch = max(1, SHARE_SAMPLES_PER_BATCH // len(grid))
+    for start in range(0, len(cells), batch):       # memory bounded for scenes of many solids
+        part = slice(start, start + batch)
+        samples = (cells[part, None, :] + grid[None, :, :]).reshape(-1, 3)
+        water = np.ones(len(samples), dtype=bool)
+        for j, mesh in enumerate(solids):
+            tested = np.repeat(crossed[j, part], len(grid))
+            water[tested] &= ~_inside(mesh, samples[tested])
+        counts += np.bincount(tree.query(samples[water], workers=-1)[1], minlength=len(points))
+    shares[near] = counts[near] * (dp / samples_per_dp) ** 3
     return shares
 
 

@@ -7,7 +7,7 @@ from fsi.bodies import DegreesOfFreedom
 from fsi.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.coupling import fluid_wrenches
-from fsi.geometry import box_prism
+from fsi.geometry import box_mesh, box_prism
 from fsi.motion import SteadyRotation
 from fsi.particles import ParticleKind, ParticleState
 from fsi.rotation import from_rotation_vector, to_matrix
@@ -91,6 +91,28 @@ def test_submerged_fixed_body_feels_buoyancy_rho_g_v(side, centre):
     layers left on the lattice (not fitted to the outline) the two boxes off
     it felt 1.18 and 1.25 rho g V: the gap between them and the fluid held."""
     assert _lift_on_held_box(side, side, centre) == pytest.approx(1000.0 * 9.81 * side * side, rel=0.03)
+
+
+@pytest.mark.parametrize("size, centre", [((0.1, 0.1, 0.06), (0.155, 0.155, 0.15)),     # dp/4 off the lattice
+                                          ((0.11, 0.09, 0.07), (0.15, 0.15, 0.15))],    # 5.5 x 4.5 x 3.5 dp
+                         ids=["box_off_lattice", "box_of_half_dp_sides"])
+def test_submerged_fixed_3d_body_feels_buoyancy_rho_g_v(size, centre):
+    """3D, at 3-5.5 dp a side. With the fluid's lattice cut at 0.45 dp
+    around them (its first layer up to 1.45 dp off) they felt 1.18 and 1.37
+    rho g V; on the lattice 1.00."""
+    dp = 0.02
+    parameters = SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    builder = CaseBuilder(parameters)
+    builder.add_fluid_block((0, 0, 0), (0.3, 0.3, 0.3))
+    builder.add_tank((0, 0, 0), (0.3, 0.3, 0.3 + 3 * dp))
+    builder.add_body("held", box_mesh(size, centre), density_kg_m3=2000.0, dofs=LOCKED)
+    simulation = Simulation(builder.build("held3d"))
+    lift = []
+    while simulation.time_s < 0.3:
+        simulation.step()
+        if simulation.time_s > 0.1:
+            lift.append(simulation.coupling.last_forces[0, 2])
+    assert np.mean(lift) == pytest.approx(1000.0 * 9.81 * np.prod(size), rel=0.03)
 
 
 @pytest.mark.parametrize("bottom", [0.3475, 0.3525])     # a quarter spacing below and above a lattice line

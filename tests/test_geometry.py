@@ -9,6 +9,7 @@ import trimesh
 
 from fsi.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters
+from fsi.particles import ParticleKind
 from fsi.geometry import (box_mesh, box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties, overlapping,
                           section_polygon, solid_particles)
 
@@ -92,20 +93,25 @@ def test_body_particles_lie_inside_in_whole_layers_with_ghosts_on_the_surface():
     assert spacing.max() == pytest.approx(dp, rel=0.05)
 
 
-def test_a_3d_box_of_fractional_dp_sides_gets_particles_centred_on_its_centre_of_mass():
-    """The Qiu rising block, 49 x 48 x 24 mm at dp = 4 mm: 12.25 dp along x.
-    Its particles lie symmetric about the centre, opposite faces inset alike
-    (2.5 mm along x, dp/2 along the whole-dp sides); a lattice from the lower
-    corner put them 0.5 mm off in x, and the block tilted 20 degrees as it rose."""
-    dp = 0.004
+@pytest.mark.parametrize("dp", [0.004, 0.00306])
+def test_a_3d_box_of_fractional_dp_sides_gets_particles_filling_it_about_its_centre_of_mass(dp):
+    """The Qiu rising block, 49 x 48 x 24 mm: 12.25 dp along x at dp = 4 mm.
+    Its particles lie on a lattice fitted to it (12 cells of 49/12 mm along
+    x), half a cell inside each face and symmetric about its centre. A
+    lattice of spacing dp from the lower corner put them 0.5 mm off in x, and
+    the block tilted 20 degrees as it rose; one centred in the box left them
+    up to a spacing inside its faces, and at dp = 3.06 mm their hull (span
+    plus a spacing) was 85 % of the block."""
     centre = np.array([0.076, 0.07, 0.016])
-    mesh = box_mesh((0.049, 0.048, 0.024), centre)
-    points, _ = solid_particles(mesh, dp, 3, layers=None)
+    size = np.array([0.049, 0.048, 0.024])
+    points, _ = solid_particles(box_mesh(size, centre), dp, 3, layers=None)
+    cells = np.floor(size / dp + 0.5)
+    spacing = size / cells
     np.testing.assert_allclose(points.mean(axis=0), centre, atol=1e-12)
-    half = np.array([0.049, 0.048, 0.024]) / 2
-    np.testing.assert_allclose(points.min(axis=0) - (centre - half), [0.0025, 0.002, 0.002], atol=1e-12)
-    np.testing.assert_allclose((centre + half) - points.max(axis=0), [0.0025, 0.002, 0.002], atol=1e-12)
-    assert len(points) == 12 * 12 * 6
+    np.testing.assert_allclose(points.min(axis=0) - (centre - 0.5 * size), 0.5 * spacing, atol=1e-12)
+    np.testing.assert_allclose((centre + 0.5 * size) - points.max(axis=0), 0.5 * spacing, atol=1e-12)
+    assert len(points) == np.prod(cells)
+    assert np.all(np.abs(spacing / dp - 1.0) < 0.05)
 
 
 def test_fluid_fills_a_closed_mesh_and_avoids_solids():
@@ -221,3 +227,70 @@ def test_2d_fluid_between_two_solids_closer_than_its_layers_is_not_crowded():
     # through the fitted layers (3 dp) beyond each of its ends
     column = 0.1 + 2 * 4 * dp
     assert 0.4 * 0.4 - 2 * 0.01 - column * dp <= len(fluid) * dp * dp <= 0.4 * 0.4 - 2 * 0.01
+
+
+def _tank_around_3d(*meshes, level=0.3, dp=0.02):
+    """A 3D tank 0.3 m square filled to `level` with the meshes in it as bodies."""
+    builder = CaseBuilder(SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=10.0))
+    builder.add_fluid_block((0, 0, 0), (0.3, 0.3, level))
+    builder.add_tank((0, 0, 0), (0.3, 0.3, level + 0.1))
+    for i, mesh in enumerate(meshes):
+        builder.add_body(f"body{i}", mesh, density_kg_m3=800.0)
+    return builder.build("fitted3d")
+
+
+def _turned_box_3d():
+    box = box_mesh((0.1, 0.08, 0.06), (0.15, 0.15, 0.15))
+    box.apply_transform(trimesh.transformations.rotation_matrix(0.5, [1, 1, 0], [0.15, 0.15, 0.15]))
+    return box
+
+
+def _sphere_3d():
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    sphere.apply_translation([0.155, 0.145, 0.15])
+    return sphere
+
+
+@pytest.mark.parametrize("size, centre", [((0.1, 0.1, 0.06), (0.155, 0.155, 0.15)),     # dp/4 off the lattice
+                                          ((0.07, 0.09, 0.05), (0.15, 0.15, 0.15))],    # 3.5 x 4.5 x 2.5 dp
+                         ids=["box_off_lattice", "box_of_half_dp_sides"])
+def test_3d_fluid_meets_a_solid_a_cell_off_its_particles_wherever_it_lies(size, centre):
+    """The first fluid layer lies one cell of the solid's fitted lattice off
+    its particles, as on the fluid's lattice. With the lattice cut at
+    0.45 dp the box of 3.5 x 4.5 x 2.5 dp had fluid 2 dp off it."""
+    from scipy.spatial import cKDTree
+    dp = 0.02
+    case = _tank_around_3d(box_mesh(size, centre))
+    state = case.state
+    fluid = state.position[state.fluid]
+    body = state.position[state.kind == ParticleKind.BODY_BOUNDARY]
+    spacing = np.asarray(size) / np.floor(np.asarray(size) / dp + 0.5)
+    outer = np.any(np.abs(body - centre) > 0.5 * np.asarray(size) - 0.5 * spacing - 1e-9, axis=1)
+    gap = cKDTree(fluid).query(body[outer])[0]
+    assert gap.max() <= spacing.max() * (1 + 1e-9)
+    assert gap.min() >= spacing.min() * (1 - 1e-9)
+    assert cKDTree(fluid).query(fluid, k=2)[0][:, 1].min() >= 0.6 * dp
+    assert not overlapping(box_mesh(size, centre), fluid, 0.0).any()
+
+
+@pytest.mark.parametrize("solid, level", [
+    (lambda: box_mesh((0.1, 0.1, 0.06), (0.155, 0.155, 0.15)), 0.3),      # dp/4 off the lattice
+    (lambda: box_mesh((0.07, 0.09, 0.05), (0.15, 0.15, 0.15)), 0.3),      # sides of 3.5, 4.5, 2.5 dp
+    (lambda: box_mesh((0.1, 0.1, 0.1), (0.15, 0.15, 0.245)), 0.24),       # through the surface, bottom dp/4 off
+    (_sphere_3d, 0.3),
+    (_turned_box_3d, 0.3)], ids=["box_off_lattice", "box_of_half_dp_sides", "box_through_surface", "sphere",
+                                 "turned_box"])
+def test_3d_fluid_near_a_solid_weighs_the_water_it_fills(solid, level):
+    """As in 2D: the masses add up to rho0 times the water less the solid
+    under the level, the lattice away from the solid keeps rho0 dp^3."""
+    dp, rho0 = 0.02, 1000.0
+    mesh = solid()
+    state = _tank_around_3d(mesh, level=level).state
+    mass = state.mass[state.fluid].astype(float)
+    submerged = mesh.slice_plane([0.0, 0.0, level], [0.0, 0.0, -1.0], cap=True).volume
+    assert mass.sum() / rho0 == pytest.approx(0.3 * 0.3 * level - submerged, abs=0.05 * dp ** 3)
+    position = state.position[state.fluid]
+    far = ~overlapping(mesh, position, 6 * dp)
+    np.testing.assert_allclose(mass[far], rho0 * dp ** 3, rtol=1e-6)
+    assert 0.4 * rho0 * dp ** 3 < mass.min() and mass.max() < 1.7 * rho0 * dp ** 3
+    assert not overlapping(mesh, position, 0.0).any()
