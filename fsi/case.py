@@ -207,9 +207,9 @@ class CaseBuilder:
                       name: str | None = None) -> int:
         """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
         boundary particles `layers` deep inside its surface (default: a kernel
-        support). Fluid overlapping it is removed at build (in 2D the fluid's
-        first layers around it follow its outline). Returns its motion
-        group (NO_GROUP when fixed)."""
+        support). Fluid overlapping it is removed at build, and the fluid's
+        first layers around it follow it (`_fit_fluid_to_solids`). Returns
+        its motion group (NO_GROUP when fixed)."""
         from .geometry import solid_particle_volume, solid_particles
         points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
                                         layers if layers is not None else self.parameters.wall_layers,
@@ -266,11 +266,11 @@ class CaseBuilder:
         lattice points closer than dp/2 to it being dropped. Returns, by chunk
         index, the water (M,) m^dim each particle of the fitted fluid chunk
         stands for; other chunks' particles stand for their `_Chunk.volume`."""
-        from .geometry import fluid_fitted_to_solids_2d, fluid_fitted_to_solids_3d
         # all the fluid at once: a solid between two fluid blocks gets its layers once
         fluid_chunks = [i for i, chunk in enumerate(self._chunks) if chunk.kind == ParticleKind.FLUID]
         if not self._solids or not fluid_chunks:
             return {}
+        from .geometry import fluid_fitted_to_solids_2d, fluid_fitted_to_solids_3d
         fluid = np.concatenate([self._chunks[i].points for i in fluid_chunks])
         walls = [i for i, chunk in enumerate(self._chunks) if chunk.kind != ParticleKind.FLUID]
         wall_points = np.concatenate([self._chunks[i].points for i in walls])
