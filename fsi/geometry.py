@@ -340,24 +340,39 @@ def fluid_fitted_to_solids_2d(fluid: np.ndarray, solids: list, walls: np.ndarray
     xz = shapely.points(candidates[:, 0], candidates[:, 2])
     distance = np.stack([shapely.distance(outline, xz) for outline in outlines])
     accept = (np.argmin(distance, axis=0) == owner) & (distance.min(axis=0) >= 0.45 * dp)
-    # inside a lattice point's cell, a hair's breadth to either side along x
-    # and z: a point on a face between two fluid cells is in, one on the
-    # free surface is not
-    cells = cKDTree(fluid)
-    for axis in (0, 2):
-        for side in (-1.0, 1.0):
-            nudged = candidates.copy()
-            nudged[:, axis] += side * 1e-6 * dp
-            accept &= cells.query(nudged, p=np.inf)[0] <= 0.5 * dp * (1.0 + 1e-9)
+    accept &= _in_fluid_cells(candidates, fluid, dp, axes=(0, 2))
     if len(walls):
         accept &= cKDTree(walls).query(candidates)[0] >= 0.75 * dp
     candidates = candidates[accept]
-    crowded = np.zeros(len(candidates), dtype=bool)
-    for a, b in sorted(cKDTree(candidates).query_pairs(0.6 * dp)):
+    points = np.concatenate([fluid[keep], candidates[~_crowded(candidates, 0.6 * dp)]])
+    return points, water_shares_2d(points, fluid, outlines, dp, within_m=(layers + 1.5) * dp)
+
+
+def _in_fluid_cells(points: np.ndarray, fluid: np.ndarray, dp: float, axes) -> np.ndarray:
+    """Mask of the points inside the dp-cell of one of the lattice points
+    `fluid`, a hair's breadth to either side along each of `axes`: a point on
+    a face between two fluid cells is in, one on the free surface or a tank
+    wall's face is not."""
+    from scipy.spatial import cKDTree
+    cells = cKDTree(fluid)
+    inside = np.ones(len(points), dtype=bool)
+    for axis in axes:
+        for side in (-1.0, 1.0):
+            nudged = points.copy()
+            nudged[:, axis] += side * 1e-6 * dp
+            inside &= cells.query(nudged, p=np.inf)[0] <= 0.5 * dp * (1.0 + 1e-9)
+    return inside
+
+
+def _crowded(points: np.ndarray, distance_m: float) -> np.ndarray:
+    """Mask of the points that give way: of two closer than distance_m, the
+    later one (unless the earlier has given way already)."""
+    from scipy.spatial import cKDTree
+    crowded = np.zeros(len(points), dtype=bool)
+    for a, b in sorted(cKDTree(points).query_pairs(distance_m)):
         if not crowded[a]:
             crowded[b] = True
-    points = np.concatenate([fluid[keep], candidates[~crowded]])
-    return points, water_shares_2d(points, fluid, outlines, dp, within_m=(layers + 1.5) * dp)
+    return crowded
 
 
 #: lattice cells sampled at once by water_shares_2d (2,000 x 400 samples: about 40 MB)
@@ -454,26 +469,13 @@ def fluid_fitted_to_solids_3d(fluid: np.ndarray, solids: list, walls: np.ndarray
     candidates, owner = np.concatenate(candidates), np.concatenate(owner)
     distance = np.stack([np.clip(_distance_outside_signed(mesh, candidates, reach), 0.0, None)
                          for mesh in solids])
-    accept = np.argmin(distance, axis=0) == owner
-    # inside a lattice point's cell, a hair's breadth to either side along
-    # each axis: a point on a face between two fluid cells is in, one on the
-    # free surface is not
-    cells = cKDTree(fluid)
-    for axis in range(3):
-        for side in (-1.0, 1.0):
-            nudged = candidates.copy()
-            nudged[:, axis] += side * 1e-6 * dp
-            accept &= cells.query(nudged, p=np.inf)[0] <= 0.5 * dp * (1.0 + 1e-9)
+    accept = (np.argmin(distance, axis=0) == owner) & _in_fluid_cells(candidates, fluid, dp, axes=(0, 1, 2))
     if len(walls):
         near_walls = cKDTree(walls).query_ball_point(candidates, 0.75 * dp)
         accept &= np.array([all(wall_solid[k] == j for k in near) for near, j in zip(near_walls, owner)],
                            dtype=bool)
     candidates = candidates[accept]
-    crowded = np.zeros(len(candidates), dtype=bool)
-    for a, b in sorted(cKDTree(candidates).query_pairs(0.6 * dp)):
-        if not crowded[a]:
-            crowded[b] = True
-    fitted = candidates[~crowded]
+    fitted = candidates[~_crowded(candidates, 0.6 * dp)]
     # the lattice gives way inside the fitted layers' reach, and beyond it
     # wherever a fitted point is closer than 0.6 dp: at a solid's edges and
     # corners the reach is rounded where the fitted layers are not
