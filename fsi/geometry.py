@@ -587,17 +587,16 @@ def fluid_inside(mesh, dp: float, dim: int, origin=None, what: str = "fluid volu
 def overlapping(mesh, points: np.ndarray, clearance_m: float, dim: int = 3) -> np.ndarray:
     """Mask of the points inside the solid or closer than `clearance_m` to it
     (fluid there would sit on the solid's particles)."""
+    if dim == 3:
+        return _distance_outside_signed(mesh, points, clearance_m) < clearance_m
+    import shapely
     result = np.zeros(len(points), dtype=bool)
     lower, upper = mesh.bounds
     near = np.flatnonzero(np.all((points >= lower - clearance_m) & (points <= upper + clearance_m), axis=1))
     if len(near) == 0:
         return result
-    if dim == 2:
-        import shapely
-        polygon = section_polygon(mesh)
-        x, z = points[near][:, 0], points[near][:, 2]
-        # strictly inside, or within the clearance of the outline (distance is 0 inside)
-        result[near] = shapely.contains_xy(polygon, x, z) | (shapely.distance(polygon, shapely.points(x, z)) < clearance_m)
-    else:
-        result[near] = signed_distance(mesh, points[near]) > -clearance_m
+    polygon = section_polygon(mesh)
+    x, z = points[near][:, 0], points[near][:, 2]
+    # strictly inside, or within the clearance of the outline (distance is 0 inside)
+    result[near] = shapely.contains_xy(polygon, x, z) | (shapely.distance(polygon, shapely.points(x, z)) < clearance_m)
     return result
