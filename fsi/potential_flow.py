@@ -152,7 +152,81 @@ def tank_modes(tank: Tank, grid_spacing_m: float, box: FloatingBox | None = None
                      heave_response=share[moving][order], cells=grid.cells)
 
 
-def _check(tank: Tank, box: FloatingBox | None, grid_spacing_m: float) -> None:
+def submerged_heave_added_mass_kg(tank: Tank, box: FloatingBox, bottom_height_m: float,
+                                  grid_spacing_m: float) -> float:
+    """The heave added mass [kg; kg per metre of width in 2D] of `box` held
+    under water with its bottom bottom_height_m above the floor, in the
+    impulsive limit: phi = 0 on the free surface, d phi / dn the box's normal
+    velocity on its faces and 0 on the walls and floor. (The box's density
+    plays no part.)
+
+    This is the least kinetic energy that the water can carry while the box
+    heaves at unit speed: of all incompressible flows that meet the box, the
+    walls and the floor, whatever the free surface does, the potential flow
+    with phi = 0 there has the least (Kelvin's minimum-energy theorem, Lamb,
+    "Hydrodynamics", art. 45, with the free surface's normal velocity left
+    free). rise_speed_bound_m_s builds on that.
+
+    The water's kinetic energy, 2 KE = rho integral |grad phi|^2, is summed
+    over the grid's faces, plus the half cells between the box's faces and
+    the cells' centres, where the water moves with the box."""
+    import scipy.sparse as sparse
+    import scipy.sparse.linalg as sparse_linalg
+
+    _check(tank, box, grid_spacing_m, floating=False)
+    if not (0.0 < bottom_height_m and bottom_height_m + box.height_m < tank.water_depth_m):
+        raise ConfigError(f"a submerged box's bottom must lie above the floor and its top under the surface: "
+                          f"bottom {bottom_height_m:g} m, height {box.height_m:g} m, "
+                          f"water depth {tank.water_depth_m:g} m")
+    grid = _Grid(tank, box, grid_spacing_m, submerged_bottom_m=bottom_height_m)
+    laplacian, _ = grid.laplacian()
+    # unit heave speed: the water leaves the cells under the bottom and enters those over the top
+    inflow = np.zeros(grid.cells)
+    inflow[grid.bottom_cells] -= grid.bottom_area
+    inflow[grid.top_cells] += grid.top_area
+    operator = (-laplacian).tocsr()                    # symmetric positive definite with the surface's phi = 0
+    phi, status = sparse_linalg.cg(operator, -inflow, rtol=1e-10, maxiter=50 * grid.cells,
+                                   M=sparse.diags(1.0 / operator.diagonal()))
+    if status != 0:
+        raise RuntimeError(f"the added mass's solve did not converge (cg status {status})")
+    face_layers = grid.half_below * grid.bottom_area.sum() + grid.half_above * grid.top_area.sum()
+    return float(tank.water_density_kg_m3 * (phi @ (operator @ phi) + face_layers))
+
+
+def rise_speed_bound_m_s(tank: Tank, box: FloatingBox, start_bottom_m: float, bottom_heights_m,
+                         grid_spacing_m: float) -> np.ndarray:
+    """The fastest [m/s] that a light box (relative density < 1) released at
+    rest with its bottom start_bottom_m above the floor can be rising when
+    its bottom reaches each of bottom_heights_m, while its top stays under
+    water. bottom_heights_m below the start read 0.
+
+    Energy: while the box is submerged the water's level does not move, so
+    rising by dz releases (rho_w - rho_b) g V dz of potential energy. It goes
+    into the box's kinetic energy (m U^2 / 2 at least: any sway or roll only
+    adds), the water's (at least M(z) U^2 / 2, with M the impulsive added
+    mass, submerged_heave_added_mass_kg), the free surface's waves (>= 0) and
+    viscous dissipation (>= 0). So
+
+        U(z)^2 <= 2 (rho_w - rho_b) g V (z - z0) / (m + M(z)).
+
+    A run or an experiment of this set-up that rises faster has taken energy
+    from elsewhere. The bound holds for the box centred where `box` puts it,
+    level."""
+    if not 0.0 < box.relative_density < 1.0:
+        raise ConfigError(f"relative_density = {box.relative_density} does not rise (it must lie in (0, 1))")
+    heights = np.atleast_1d(np.asarray(bottom_heights_m, dtype=float))
+    volume = box.length_m * box.height_m * (1.0 if box.width_m is None else box.width_m)
+    mass = box.relative_density * tank.water_density_kg_m3 * volume
+    lift = (1.0 - box.relative_density) * tank.water_density_kg_m3 * tank.gravity_m_s2 * volume
+    bound = np.zeros(len(heights))
+    for k, bottom in enumerate(heights):
+        if bottom > start_bottom_m:
+            added = submerged_heave_added_mass_kg(tank, box, float(bottom), grid_spacing_m)
+            bound[k] = math.sqrt(2.0 * lift * (bottom - start_bottom_m) / (mass + added))
+    return bound
+
+
+def _check(tank: Tank, box: FloatingBox | None, grid_spacing_m: float, floating: bool = True) -> None:
     if not grid_spacing_m > 0.0:
         raise ConfigError(f"grid_spacing_m must be > 0, got {grid_spacing_m!r}")
     if not (tank.length_m > 0.0 and tank.water_depth_m > 0.0 and (tank.width_m is None or tank.width_m > 0.0)):
@@ -161,13 +235,13 @@ def _check(tank: Tank, box: FloatingBox | None, grid_spacing_m: float) -> None:
         return
     if (tank.width_m is None) != (box.width_m is None):
         raise ConfigError("a 3D tank and its box both need width_m; a 2D section neither")
-    if not 0.0 < box.relative_density < 1.0:
+    if floating and not 0.0 < box.relative_density < 1.0:
         raise ConfigError(f"relative_density = {box.relative_density} does not float a box (it must lie in (0, 1))")
     (x0, x1), (y0, y1) = _box_span(tank, box)
     across = 1.0 if tank.width_m is None else tank.width_m
     if not (0.0 < x0 and x1 < tank.length_m and (tank.width_m is None or (0.0 < y0 and y1 < across))):
         raise ConfigError("the box must lie inside the tank, clear of its walls")
-    if box.draft_m >= tank.water_depth_m:
+    if floating and box.draft_m >= tank.water_depth_m:
         raise ConfigError(f"the box's draft {box.draft_m:g} m reaches the floor "
                           f"(water depth {tank.water_depth_m:g} m)")
 
@@ -194,14 +268,17 @@ class _Grid:
     numbering, the free-surface cells (top layer, outside the box) and the
     cells under the box's bottom."""
 
-    def __init__(self, tank: Tank, box: FloatingBox | None, spacing: float):
+    def __init__(self, tank: Tank, box: FloatingBox | None, spacing: float, submerged_bottom_m: float | None = None):
         depth = tank.water_depth_m
         x_breaks, y_breaks, z_breaks = [0.0, tank.length_m], [0.0, tank.width_m or 1.0], [0.0, depth]
         if box is not None:
             (x0, x1), (y0, y1) = _box_span(tank, box)
             x_breaks = [0.0, x0, x1, tank.length_m]
             y_breaks = [0.0, y0, y1, tank.width_m] if tank.width_m is not None else y_breaks
-            z_breaks = [0.0, depth - box.draft_m, depth]
+            # floating at its draft, or submerged with its bottom at submerged_bottom_m
+            box_bottom = depth - box.draft_m if submerged_bottom_m is None else submerged_bottom_m
+            box_top = depth if submerged_bottom_m is None else submerged_bottom_m + box.height_m
+            z_breaks = [0.0, box_bottom, depth] if submerged_bottom_m is None else [0.0, box_bottom, box_top, depth]
         lines = [_grid_lines(x_breaks, spacing),
                  _grid_lines(y_breaks, spacing) if tank.width_m is not None else np.array(y_breaks),
                  _grid_lines(z_breaks, spacing)]
@@ -210,7 +287,7 @@ class _Grid:
         self.dx, self.dy, self.dz = np.meshgrid(*self.spacings, indexing="ij")
         in_box = np.zeros(x.shape, bool)
         if box is not None:
-            in_box = (x > x0) & (x < x1) & (y > y0) & (y < y1) & (z > depth - box.draft_m)
+            in_box = (x > x0) & (x < x1) & (y > y0) & (y < y1) & (z > box_bottom) & (z < box_top)
         self.index = np.full(x.shape, -1)
         self.cells = int((~in_box).sum())
         self.index[~in_box] = np.arange(self.cells)
@@ -219,11 +296,16 @@ class _Grid:
         self.surface_area = (self.dx * self.dy)[:, :, -1][top >= 0]
         self.half_top = 0.5 * self.spacings[2][-1]
         if box is not None:
-            below = int(np.searchsorted(lines[2], depth - box.draft_m)) - 1
+            below = int(np.searchsorted(lines[2], box_bottom)) - 1
             footprint = in_box[:, :, below + 1]
             self.bottom_cells = self.index[:, :, below][footprint]
             self.bottom_area = (self.dx * self.dy)[:, :, below][footprint]
             self.half_below = 0.5 * self.spacings[2][below]
+            # a submerged box's top: the cells over it (none for a floating box)
+            above = int(np.searchsorted(lines[2], box_top))
+            self.top_cells = self.index[:, :, above][footprint] if above < len(lines[2]) - 1 else np.zeros(0, int)
+            self.top_area = (self.dx * self.dy)[:, :, above][footprint] if len(self.top_cells) else np.zeros(0)
+            self.half_above = 0.5 * self.spacings[2][above] if len(self.top_cells) else 0.0
         else:
             self.bottom_cells, self.bottom_area, self.half_below = np.zeros(0, int), np.zeros(0), 0.0
 

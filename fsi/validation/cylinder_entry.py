@@ -95,6 +95,7 @@ class CylinderEntry(ValidationCase):
                                           writer=writer if density == self.config.densities_kg_m3[0] else None,
                                           output_interval_s=output_interval_s))
         errors = {f"depth_error_rho{d:g}": r.metrics["depth_error"] for d, (_, r) in runs.items()}
+        data_checks = {f"data_speed_over_free_fall_rho{d:g}": self.data_speed_over_free_fall(d) for d in runs}
         worst = max(errors.values(), key=lambda e: e if math.isfinite(e) else math.inf)
         results = [r for _, r in runs.values()]
         if plot_path is not None:
@@ -102,11 +103,29 @@ class CylinderEntry(ValidationCase):
         return ValidationResult(
             case=self.name, dp=dp, dim=2, particles=sum(r.particles for r in results),
             steps=sum(r.steps for r in results), sim_time=results[0].sim_time,
-            wall_s=sum(r.wall_s for r in results), metrics={"depth_error": worst, **errors},
-            reference={"depth_error": "<= 0.10 (Greenhow & Lin 1983), worst of the densities"},
+            wall_s=sum(r.wall_s for r in results), metrics={"depth_error": worst, **errors, **data_checks},
+            reference={"depth_error": "<= 0.10 (Greenhow & Lin 1983), worst of the densities",
+                       **{name: "reported only: <= 1 for any body entering water (the data's own check)"
+                          for name in data_checks}},
             passed=all(r.passed for r in results) and worst <= 0.10,
             status="; ".join(sorted({r.status for r in results})),
             notes={d: r.notes for d, (_, r) in runs.items()})
+
+    def data_speed_over_free_fall(self, density: float) -> float:
+        """The experiment's own check: the largest mean sinking speed between
+        consecutive samples over the speed of free fall from the entry speed
+        to the later one's depth, sqrt(U0^2 + 2 g pen D). No body entering
+        water moves faster: the water's pressure and drag oppose its weight,
+        and the water and its splash only take kinetic energy from it. Above
+        1, the samples are not the motion of a body released at this entry
+        speed."""
+        c = self.config
+        _, data = reference_table(DATA[density])
+        t = data[:, 0] / math.sqrt(c.gravity_m_s2 / c.diameter_m)
+        depth = data[:, 1] * c.diameter_m
+        mean_speed = np.diff(depth) / np.diff(t)
+        free_fall = np.sqrt(c.entry_speed_m_s ** 2 + 2 * c.gravity_m_s2 * np.maximum(depth[1:], 0.0))
+        return float((mean_speed / free_fall).max())
 
     def _plot(self, runs, path: Path, dp: float) -> None:
         import matplotlib

@@ -50,7 +50,7 @@ import numpy as np
 from ..case import Case, CaseBuilder
 from ..config import dam_break_sound_speed
 from ..geometry import box_mesh, box_prism
-from ..potential_flow import FloatingBox, Tank, tank_modes
+from ..potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, tank_modes
 from ..rotation import to_matrix
 from .common import Recorder, ValidationCase, case_parameters, reference_table, swing_period, swing_turns
 
@@ -196,6 +196,13 @@ class Qiu2017Block(ValidationCase):
                 f"{swing_period(swing_turns(data[:, 0], data[:, 1], least_swing)):.3f} (experiment's crests and troughs); "
                 f"{self.linear_heave_period_s(case):.3f} (linear potential flow, the block floating in this tank); "
                 "reported only")
+            for who, times, heights in (("experiment", data[:, 0], data[:, 1]),
+                                        ("simulation", t, recorder.column("block_y_m"))):
+                metrics[f"speed_over_energy_bound_{who}"] = self.speed_over_energy_bound(times, heights, case)
+            reference["speed_over_energy_bound_experiment"] = reference["speed_over_energy_bound_simulation"] = (
+                "reported only: <= 1 for any flow of this set-up (fsi.potential_flow.rise_speed_bound_m_s): "
+                "the least time the energy bound allows for the climb between two samples 0.02 s or more apart, "
+                "over the time taken")
             second_half = t >= 0.5 * t[-1]
             metrics["water_on_top"] = float(np.mean(recorder.column("water_on_top_kg")[second_half])
                                             / case.bodies[0].mass.mass_kg)
@@ -221,6 +228,45 @@ class Qiu2017Block(ValidationCase):
         # 4 mm in 3D: 1 % over the grid-converged 0.368 s, in 15 s; 1 mm in 2D
         spacing = c.block_height_m / (6 if three_d else 24)
         return tank_modes(tank, grid_spacing_m=spacing, box=block).heave_period_s()
+
+    def speed_over_energy_bound(self, t, y, case: Case, least_interval_s: float = 0.02) -> float:
+        """How much faster the block (t, y: its centroid's heights) rose over
+        its first submerged rise than any flow of this set-up allows: the
+        largest ratio, over pairs of samples at least least_interval_s apart,
+        of the least time in which the energy bound lets it climb from the
+        one to the other, integral dy / U_max(y), to the time it took. The
+        bound (fsi.potential_flow.rise_speed_bound_m_s) is that of the block
+        level and centred in the set-up's tank, released at rest at y[0],
+        while its top is under water. Above 1, the motion took energy that
+        no flow of this set-up can give it."""
+        c = self.config
+        three_d = case.parameters.dim == 3
+        tank = Tank(length_m=c.tank_width_m, water_depth_m=c.water_level_m,
+                    width_m=c.tank_depth_m if three_d else None, gravity_m_s2=c.gravity_m_s2)
+        block = FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
+                            relative_density=c.block_density_kg_m3 / case.parameters.reference_density_kg_m3,
+                            width_m=c.block_depth_m if three_d else None)
+        t, bottom = np.asarray(t, dtype=float), np.asarray(y, dtype=float) - 0.5 * c.block_height_m
+        start, highest = max(float(bottom[0]), 0.0), c.water_level_m - c.block_height_m - 0.001
+        surfaced = np.flatnonzero(bottom > highest)
+        rise = slice(0, surfaced[0] if len(surfaced) else len(t))
+        t, bottom = t[rise], bottom[rise]
+        # the bound at a dozen heights (a grid of a sixteenth of the block's
+        # height puts the added mass 2 % above its converged value), and
+        # T(z) = integral dz / U_max from the first of them
+        nodes = np.geomspace(start + 1e-3, highest, 12)
+        bound = rise_speed_bound_m_s(tank, block, start, nodes, grid_spacing_m=c.block_height_m / 16)
+        fine = np.linspace(nodes[0], highest, 400)
+        slowness = 1.0 / np.interp(fine, nodes, bound)
+        least_time = np.concatenate([[0.0], np.cumsum(0.5 * (slowness[1:] + slowness[:-1]) * np.diff(fine))])
+        counted = bottom >= nodes[0]
+        t, at = t[counted], np.interp(bottom[counted], fine, least_time)
+        ratio = 0.0
+        for j in range(len(t)):
+            earlier = t <= t[j] - least_interval_s
+            if earlier.any():
+                ratio = max(ratio, float(((at[j] - at[earlier]) / (t[j] - t[earlier])).max()))
+        return ratio
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
