@@ -9,11 +9,13 @@ Set-up assumptions (the data files' set-up is second-hand, from public
 scripts of the cases, and is completed here):
 - Rising block: a 3D wooden block 49 (x) x 48 (y) x 24 (z) mm, 800.52 kg/m^3,
   on the floor of a 150 x 140 mm tank with 52 mm of water (the public 3D
-  script's figures). It is 3D, not a 2D section: a 2D prism of that density
-  cannot rise as fast as the experiment's block does (about 1.3 m/s^2 over
-  t = 0.1-0.2 s, against 0.8 m/s^2 for a 2D prism with its potential-flow
-  added mass and no drag; a 49 x 48 mm plate's 3D added mass gives
-  1.1-1.3 m/s^2). The experiment oscillates about a centroid height of
+  script's figures). It is 3D, not a 2D section: with its impulsive
+  potential-flow added mass in this tank (fsi.potential_flow), the block
+  accelerates from rest at 0.46-0.91 m/s^2 with its bottom 2-14 mm off the
+  floor, where the 2D prism gets 0.24-0.56 m/s^2. Neither reaches the
+  experiment's 1.3-1.6 m/s^2 over t = 0.1-0.2 s: the experiment rises
+  faster than any flow of this set-up allows (`speed_over_energy_bound_*`,
+  below). The experiment oscillates about a centroid height of
   43.2 mm (the mean of its last peaks and troughs), which 52 mm of water puts
   at 44.3 mm in 3D (the 0.0481 m of its last sample is a crest, not the rest
   position). The block starts `start_gap_m` (at least one dp) above the floor
@@ -38,6 +40,14 @@ carrying it floats lower and heaves slower. And it reports `heave_period_s`
 the experiment's (0.365 s) and the linear potential-flow period of the block
 floating in this tank (fsi.potential_flow), so that an error in the clock
 reads apart from one in the level.
+
+Both the experiment and the run are checked against energy
+(`speed_over_energy_bound_experiment`, `_simulation`, reported only): while
+the block is under water, the buoyancy it has released can at most have
+become its own and the water's kinetic energy, the water's at least that of
+the impulsive added mass (fsi.potential_flow.rise_speed_bound_m_s). The
+figure is the least time that allows for a climb between two samples over
+the time the climb took; above 1, the motion had energy from elsewhere.
 """
 from __future__ import annotations
 
