@@ -27,6 +27,11 @@ one cell across and every area and mass is per metre of width.
 
 This is the small-amplitude limit: no viscosity, no flow separation, and the
 box's top stays dry.
+
+The same grid, with the box held under water, gives its impulsive added
+mass (phi = 0 on the free surface: submerged_heave_added_mass_kg), and with
+it an energy bound on how fast a light box can rise from rest
+(rise_speed_bound_m_s), which holds at any amplitude.
 """
 from __future__ import annotations
 
@@ -265,8 +270,9 @@ def _grid_lines(breaks, spacing):
 
 class _Grid:
     """The water's cells on a tensor grid through the box's faces: their
-    numbering, the free-surface cells (top layer, outside the box) and the
-    cells under the box's bottom."""
+    numbering, the free-surface cells (top layer, outside the box), the
+    cells under the box's bottom and, for a box held under water
+    (submerged_bottom_m), the cells over its top."""
 
     def __init__(self, tank: Tank, box: FloatingBox | None, spacing: float, submerged_bottom_m: float | None = None):
         depth = tank.water_depth_m
@@ -308,6 +314,7 @@ class _Grid:
             self.half_above = 0.5 * self.spacings[2][above] if len(self.top_cells) else 0.0
         else:
             self.bottom_cells, self.bottom_area, self.half_below = np.zeros(0, int), np.zeros(0), 0.0
+            self.top_cells, self.top_area, self.half_above = np.zeros(0, int), np.zeros(0), 0.0
 
     def laplacian(self):
         """The finite-volume Laplacian (flux (phi_b - phi_a) A / distance
