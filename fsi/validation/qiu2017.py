@@ -229,15 +229,21 @@ class Qiu2017Block(ValidationCase):
         length, width, filled = self._tank_as_built(dp, case.parameters.dim)
         width = width if three_d else 1.0                          # a 2D section: per metre
         waterplane = c.block_width_m * (c.block_depth_m if three_d else 1.0)
-        draft = c.block_density_kg_m3 / case.parameters.reference_density_kg_m3 * c.block_height_m
-        level = filled - waterplane * (c.block_height_m - draft) / (length * width)
+        block = self._potential_flow_block(case)
+        level = filled - waterplane * (c.block_height_m - block.draft_m) / (length * width)
         tank = Tank(length_m=length, water_depth_m=level, width_m=width if three_d else None,
                     gravity_m_s2=c.gravity_m_s2)
-        block = FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
-                            relative_density=draft / c.block_height_m, width_m=c.block_depth_m if three_d else None)
         # 4 mm in 3D: 1 % over the grid-converged 0.368 s, in 15 s; 1 mm in 2D
         spacing = c.block_height_m / (6 if three_d else 24)
         return tank_modes(tank, grid_spacing_m=spacing, box=block).heave_period_s()
+
+    def _potential_flow_block(self, case: Case) -> FloatingBox:
+        """The block as fsi.potential_flow describes it, centred in its tank
+        (its x-z section in 2D)."""
+        c = self.config
+        return FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
+                           relative_density=c.block_density_kg_m3 / case.parameters.reference_density_kg_m3,
+                           width_m=c.block_depth_m if case.parameters.dim == 3 else None)
 
     def speed_over_energy_bound(self, t, y, case: Case, least_interval_s: float = 0.02) -> float:
         """How much faster the block (t, y: its centroid's heights) rose over
@@ -253,9 +259,7 @@ class Qiu2017Block(ValidationCase):
         three_d = case.parameters.dim == 3
         tank = Tank(length_m=c.tank_width_m, water_depth_m=c.water_level_m,
                     width_m=c.tank_depth_m if three_d else None, gravity_m_s2=c.gravity_m_s2)
-        block = FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
-                            relative_density=c.block_density_kg_m3 / case.parameters.reference_density_kg_m3,
-                            width_m=c.block_depth_m if three_d else None)
+        block = self._potential_flow_block(case)
         t, bottom = np.asarray(t, dtype=float), np.asarray(y, dtype=float) - 0.5 * c.block_height_m
         start, highest = max(float(bottom[0]), 0.0), c.water_level_m - c.block_height_m - 0.001
         surfaced = np.flatnonzero(bottom > highest)
