@@ -255,6 +255,8 @@ class Qiu2017Block(ValidationCase):
         level and centred in the set-up's tank, released at rest at y[0],
         while its top is under water. Above 1, the motion took energy that
         no flow of this set-up can give it."""
+        from scipy.integrate import cumulative_trapezoid
+
         c = self.config
         three_d = case.parameters.dim == 3
         tank = Tank(length_m=c.tank_width_m, water_depth_m=c.water_level_m,
@@ -272,7 +274,7 @@ class Qiu2017Block(ValidationCase):
         bound = rise_speed_bound_m_s(tank, block, start, nodes, grid_spacing_m=c.block_height_m / 16)
         fine = np.linspace(nodes[0], highest, 400)
         slowness = 1.0 / np.interp(fine, nodes, bound)
-        least_time = np.concatenate([[0.0], np.cumsum(0.5 * (slowness[1:] + slowness[:-1]) * np.diff(fine))])
+        least_time = cumulative_trapezoid(slowness, fine, initial=0.0)
         counted = bottom >= nodes[0]
         t, at = t[counted], np.interp(bottom[counted], fine, least_time)
         ratio = 0.0
