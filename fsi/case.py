@@ -3,45 +3,26 @@ a lattice of spacing dp, with a hydrostatic initial density.
 
 Lattice convention: a surface at coordinate s has boundary particles at
 s - (k + 1/2) dp outside it and fluid particles at s + (k + 1/2) dp inside it,
-so the effective DBC wall, halfway between the two, lies on s.
+so the effective DBC wall, halfway between the two, lies on s. Boxes of any
+size are filled with the particles that fit (fsi.boxes), one convention
+for fluid blocks, tanks and boundary blocks.
 2D cases live in the x-z plane (all y = 0) and ignore the y extents.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from .bodies import BodyState, DegreesOfFreedom, RigidBodySpec
+from .boxes import FluidBlock, cells_that_fit, filled_box, in_tank_walls, lattice
 from .config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from .guards import Container
 from .motion import PrescribedMotion
 from .particles import NO_GROUP, ParticleKind, ParticleState
 from .terms.eos import density_from_pressure
-
-
-def lattice(lower, upper, dp: float, dim: int) -> np.ndarray:
-    """(M, 3) centres of the dp-cells filling the box [lower, upper]."""
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
-    axes = []
-    for d in range(3):
-        if dim == 2 and d == 1:
-            axes.append(np.zeros(1))
-            continue
-        count = int(round((upper[d] - lower[d]) / dp))
-        if count <= 0:
-            return np.zeros((0, 3))
-        axes.append(lower[d] + (np.arange(count) + 0.5) * dp)
-    grid = np.meshgrid(*axes, indexing="ij")
-    return np.stack([g.ravel() for g in grid], axis=1)
-
-
-def whole_spacings(length_m: float, dp: float) -> float:
-    """length_m rounded to a whole number (at least one) of spacings dp: box
-    extents must be, so that scenario dimensions survive a change of dp."""
-    return max(1, round(length_m / dp)) * dp
 
 
 class _Chunk(NamedTuple):
@@ -52,12 +33,6 @@ class _Chunk(NamedTuple):
     group: int
     ghost: np.ndarray | None = None        # (M, 3) mDBC ghost offsets [m]; fluid has none
     volume: float | np.ndarray | None = None   # [m^dim] each particle stands for; None: dp^dim
-
-
-@dataclass
-class _FluidBlock:
-    lower: np.ndarray
-    upper: np.ndarray
 
 
 @dataclass
@@ -76,17 +51,29 @@ class Case:
     structures: dict[str, np.ndarray] = field(default_factory=dict)
     #: open-topped tanks (fsi.guards.Container): fluid found inside their walls has leaked
     containers: list = field(default_factory=list)
+    #: the fluid blocks as asked and as filled (FluidBlock)
+    fluid_blocks: list = field(default_factory=list)
 
     @property
     def fluid_count(self) -> int:
         return int(np.count_nonzero(self.state.fluid))
+
+    @property
+    def fluid_mass_kg(self) -> float:
+        """[kg; kg/m in 2D] the water the fluid particles stand for."""
+        return float(self.state.mass[self.state.fluid].sum())
+
+    @property
+    def fluid_volume_m3(self) -> float:
+        """[m^3; m^2 in 2D] the fluid's mass over the reference density."""
+        return self.fluid_mass_kg / self.parameters.reference_density_kg_m3
 
 
 class CaseBuilder:
     def __init__(self, parameters: SPHParameters):
         self.parameters = parameters
         self._chunks: list[_Chunk] = []
-        self._fluid_blocks: list[_FluidBlock] = []
+        self._fluid_blocks: list[FluidBlock] = []
         self._motions: dict[int, PrescribedMotion] = {}
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
@@ -108,23 +95,30 @@ class CaseBuilder:
             lower[1] = upper[1] = 0.0
         checked = [0, 2] if self.parameters.dim == 2 else [0, 1, 2]
         for d in checked:
-            extent = upper[d] - lower[d]
-            if extent < self.dp * (1 - 1e-9):
+            if not (math.isfinite(lower[d]) and math.isfinite(upper[d])):
+                raise ConfigError(f"box {lower.tolist()} - {upper.tolist()} has a corner that is not a finite number")
+            if cells_that_fit(upper[d] - lower[d], self.dp) < 1:
                 raise ConfigError(f"box {lower.tolist()} - {upper.tolist()} is thinner than dp = {self.dp} along axis {d}")
-            if abs(extent / self.dp - round(extent / self.dp)) > 1e-6:
-                raise ConfigError(f"box extent {extent} along axis {d} is not a whole number of dp = {self.dp}")
         return lower, upper
 
     def add_fluid_block(self, lower, upper) -> "CaseBuilder":
+        """Fluid filling the box [lower, upper] with the particles that fit
+        (the module's docstring); `fluid_blocks` of the built case says what
+        was filled."""
         lower, upper = self._box(lower, upper)
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append(_Chunk(points, ParticleKind.FLUID, NO_GROUP))
-        self._fluid_blocks.append(_FluidBlock(lower, upper))
+        self._fluid_blocks.append(FluidBlock(lower, upper, filled_box(lower, upper, self.dp, self.parameters.dim),
+                                             len(points)))
         return self
 
     def add_tank(self, inner_lower, inner_upper, layers: int | None = None) -> "CaseBuilder":
-        """Floor and side walls around the open-topped box [inner_lower, inner_upper]."""
+        """Floor and side walls around the open-topped box [inner_lower,
+        inner_upper]; where an extent is not a whole number of dp, the walls
+        stand on the faces of the box that the lattice from inner_lower fills
+        (the module's docstring)."""
         inner_lower, inner_upper = self._box(inner_lower, inner_upper)
+        inner_upper = filled_box(inner_lower, inner_upper, self.dp, self.parameters.dim)
         layers = layers if layers is not None else self.parameters.wall_layers
         thickness = layers * self.dp
         outer_lower = inner_lower - thickness
@@ -200,7 +194,7 @@ class CaseBuilder:
         lower, upper = mesh.bounds.copy()
         if surface_level_m is not None:
             upper[2] = surface_level_m
-        self._fluid_blocks.append(_FluidBlock(lower, upper))
+        self._fluid_blocks.append(FluidBlock(lower, upper, upper, len(points)))
         return self
 
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
@@ -300,13 +294,25 @@ class CaseBuilder:
         for block in self._fluid_blocks:
             under = np.ones(len(points), dtype=bool)
             for d in horizontal:
-                under &= (points[:, d] >= block.lower[d] - reach) & (points[:, d] <= block.upper[d] + reach)
-            depth = np.clip(block.upper[2] - points[:, 2], 0.0, None)
+                under &= (points[:, d] >= block.lower_m[d] - reach) & (points[:, d] <= block.filled_upper_m[d] + reach)
+            depth = np.clip(block.filled_upper_m[2] - points[:, 2], 0.0, None)
             pressure = np.where(under, np.maximum(pressure, rho0 * g * depth), pressure)
         return pressure
 
+    def _keep_fluid_out_of_tank_walls(self) -> None:
+        """Drop fluid that lies in a tank's walls (fsi.boxes.in_tank_walls):
+        a block whose upper face is a tank's but whose lattice is not."""
+        if not self._containers:
+            return
+        for i, chunk in enumerate(self._chunks):
+            if chunk.kind == ParticleKind.FLUID and len(chunk.points):
+                in_walls = in_tank_walls(chunk.points, self._containers, self.dp, self.parameters.dim)
+                if in_walls.any():
+                    self._chunks[i] = chunk._replace(points=chunk.points[~in_walls])
+
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
+        self._keep_fluid_out_of_tank_walls()
         water_shares = self._fit_fluid_to_solids()
         if not any(chunk.kind == ParticleKind.FLUID and len(chunk.points) for chunk in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
@@ -341,7 +347,7 @@ class CaseBuilder:
         slabs = [(slab, self._slab_mesh(low, high)) for slab, low, high in self._tank_slabs] if self._bodies else []
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
                     bodies=list(self._bodies), statics=list(self._statics) + slabs, structures=structures,
-                    containers=list(self._containers))
+                    containers=list(self._containers), fluid_blocks=list(self._fluid_blocks))
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:

@@ -154,7 +154,7 @@ def load(run_dir: str | Path) -> Checkpoint:
                               particles={k: v[...] for k, v in f["particles"].items()},
                               bodies={k: v[...] for k, v in f["bodies"].items()},
                               coupling={k: v[...] for k, v in f["coupling"].items()},
-                              # absent before stop 23: the continued run then finds its list anew
+                              # absent in a checkpoint of a case without a pair list: found anew
                               pair_list={k: v[...] for k, v in f["pair_list"].items()} if "pair_list" in f else {},
                               observer_states=pickle.loads(f["observers"][()].tobytes()),
                               excluded_log=pickle.loads(f["excluded_log"][()].tobytes()))

@@ -107,7 +107,14 @@ def _restart(args):
 
 def cmd_run(args) -> int:
     from .scene import config_from_json, configure, print_summary, run_scene, scenario_entries
+    from .validation import CASES, get_case
     scenarios = scenario_entries()
+    if args.name not in scenarios:
+        if args.name not in CASES:
+            raise ConfigError(f"unknown scenario or validation case {args.name!r}; fsi list shows them all")
+        refusal = get_case(args.name).not_one_run
+        if refusal:                       # before any checkpoint is read or directory made
+            raise ConfigError(refusal)
     restart = _restart(args) if args.restart is not None else None
     if restart is not None and restart.run["kind"] == "scenario":
         entry = scenarios[args.name]
@@ -269,9 +276,12 @@ def _spacings(text):
 
 def cmd_advise(args) -> int:
     from .advise import advise, describe, parse_target
-    from .validation import CASES
+    from .validation import CASES, get_case
     if args.case not in CASES:
         raise ConfigError(f"unknown validation case {args.case!r}; known: {', '.join(sorted(CASES))}")
+    if not get_case(args.case).has_error_metrics:
+        raise ConfigError(f"{args.case} compares runs with each other, not with data: it has no error metric "
+                          "to advise on (fsi validate reports its differences)")
     metric, target = parse_target(args.target)
 
     def show(run):
@@ -390,8 +400,8 @@ def main(argv=None) -> int:
         message = error.args[0] if error.args else str(error)
         print(f"fsi {args.command}: error: {message}", file=sys.stderr)
         return 2
-    except OSError as error:
-        print(f"fsi {args.command}: error: cannot write output: {error}", file=sys.stderr)
+    except OSError as error:            # a file that cannot be read or written: the system's own words
+        print(f"fsi {args.command}: error: {error}", file=sys.stderr)
         return 2
 
 

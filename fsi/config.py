@@ -7,7 +7,7 @@ forces and energies are per metre of depth in y.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -241,7 +241,7 @@ class RunControl:
     end_time_s: float
     output_interval_s: float | None = None      # particle frames; None writes none
     progress_bar: bool = False
-    guards: GuardLimits = field(default_factory=GuardLimits)
+    # the guards' limits are the Simulation's (Simulation(case, guards=GuardLimits(...))), not a run's
 
     def __post_init__(self):
         if not (math.isfinite(self.end_time_s) and self.end_time_s > 0):

@@ -431,8 +431,8 @@ def fluid_fitted_to_solids_3d(fluid: np.ndarray, solids: list, walls: np.ndarray
     Why: with the fluid's lattice points cut at 0.45 dp, a solid whose faces
     miss the fluid's lattice had its first fluid layer up to 1.45 dp off
     them, and the gap held. A box held still under water felt 1.12 rho g V
-    dp/2 off the lattice in x and y, and 1.44 at 10.5 x 10.5 x 6.5 dp
-    (docs/validation.md, stop 29).
+    dp/2 off the lattice in x and y, and 1.44 at 10.5 x 10.5 x 6.5 dp;
+    fitted, 0.99 and 1.01.
 
     A fitted point is kept where it lies outside its solid and within
     (layers - 1/2) dp of it, where the fluid was (inside the cell of a

@@ -43,6 +43,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from .config import ConfigError
 from .terms.eos import pressure
 
 
@@ -124,6 +125,10 @@ class RunWriter:
             self.file.attrs["seed"] = seed
         self.file.attrs["dim"] = case.parameters.dim
         self.file.attrs["per_unit_depth"] = case.parameters.dim == 2
+        # what the fluid particles stand for at the start (CaseBuilder fills boxes with the particles that fit)
+        self.file.attrs["fluid_particles"] = case.fluid_count
+        self.file.attrs["fluid_mass_kg"] = case.fluid_mass_kg
+        self.file.attrs["fluid_volume_m3"] = case.fluid_volume_m3
         for package, number in _versions().items():
             self.file.attrs[f"version_{package}"] = number
         self.file.attrs["status"] = "running"
@@ -302,9 +307,17 @@ def xdmf_for(h5: h5py.File, h5_name: str) -> str:
 def open_run(path: str | Path) -> h5py.File:
     """Open a run file (or the one run .h5 in a run directory, its checkpoint aside) read-only."""
     path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"no run at {path}: no such directory or file")
     if path.is_dir():
         files = sorted(p for p in path.glob("*.h5") if p.name != "checkpoint.h5")     # fsi.checkpoint's file
-        if len(files) != 1:
-            raise FileNotFoundError(f"{path} holds {len(files)} .h5 files; name the one to open")
+        if not files:
+            raise ConfigError(f"{path} is not a run directory: it holds no run file (NAME.h5)")
+        if len(files) > 1:
+            raise ConfigError(f"{path} holds {len(files)} run files ({', '.join(p.name for p in files)}); "
+                              "name the one to open")
         path = files[0]
-    return h5py.File(path, "r")
+    try:
+        return h5py.File(path, "r")
+    except OSError as error:
+        raise ConfigError(f"{path} is not a readable HDF5 run file: {error}") from None

@@ -134,8 +134,6 @@ def plot_series(h5, name: str, path: Path) -> Path:
 def plot_run(run_dir: Path) -> list[Path]:
     """Every PNG of a run directory (or of one run file); returns their paths."""
     run_dir = Path(run_dir)
-    if not run_dir.exists():
-        raise FileNotFoundError(f"run directory {str(run_dir)!r} does not exist")
     out = run_dir if run_dir.is_dir() else run_dir.parent
     written = []
     with open_run(run_dir) as h5:

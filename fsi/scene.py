@@ -153,6 +153,9 @@ class SceneResult:
     removed_fluid: int = 0
     excluded_fluid: int = 0
     leaked_fluid: int = 0
+    #: [kg; kg/m in 2D] and [m^3; m^2 in 2D] the water the fluid particles stood for at t = 0
+    fluid_mass_kg: float = float("nan")
+    fluid_volume_m3: float = float("nan")
     #: wall-clock seconds by phase of the step (fsi.system.StepTimings); the
     #: rest of wall_s is the instruments and the loop itself
     timings_s: dict = field(default_factory=dict)
@@ -178,7 +181,8 @@ class SceneResult:
         return clean({"scenario": self.name, "status": self.status, "particles": self.particles,
                       "steps": self.steps, "sim_time_s": self.sim_time_s, "wall_s": self.wall_s,
                       "removed_fluid": self.removed_fluid, "excluded_fluid": self.excluded_fluid,
-                      "leaked_fluid": self.leaked_fluid, "timings_s": self.timings_s,
+                      "leaked_fluid": self.leaked_fluid, "fluid_mass_kg": self.fluid_mass_kg,
+                      "fluid_volume_m3": self.fluid_volume_m3, "timings_s": self.timings_s,
                       "phase_shares": self.phase_shares(),
                       "headline": self.headline, "run_dir": str(self.run_dir)})
 
@@ -217,6 +221,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
     run_dir = writable_directory(run_dir)
     end = end_time_s if end_time_s is not None else scene.end_time_s
     case = scene.case
+    fluid_at_start = case.fluid_mass_kg, case.fluid_volume_m3      # as built: a restart rebuilds the same case
     simulation = Simulation(case, guards=scene.guards, adapter=adapter if case.bodies else None)
     h5_path = run_dir / f"{scene.name}.h5"
     if restart is None:
@@ -261,7 +266,7 @@ def run_scene(scene: Scene, run_dir: str | Path, adapter: str | None = None, pro
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"
     result = SceneResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
                          headline, run_dir, summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid,
-                         simulation.timings.as_dict())
+                         *fluid_at_start, simulation.timings.as_dict())
     # whole or absent, never half written: an ensemble trusts a summary that parses
     write_text_atomic(run_dir / "summary.json", json.dumps(result.as_dict(), indent=2) + "\n")
     return result

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.case import CaseBuilder, whole_spacings
+from fsi.boxes import whole_spacings
+from fsi.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.geometry import polygon_prism, polygons_prism
 from fsi.measurements import SurfaceGauges, Tracers

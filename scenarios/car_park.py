@@ -32,7 +32,8 @@ from importlib.resources import files
 
 import numpy as np
 
-from fsi.case import CaseBuilder, whole_spacings
+from fsi.boxes import whole_spacings
+from fsi.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters, dam_break_sound_speed
 from fsi.geometry import polygon_prism
 from fsi.measurements import BodyGaps, SurfaceGauges

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.case import CaseBuilder, whole_spacings
+from fsi.boxes import whole_spacings
+from fsi.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.measurements import PressureProbes, StructureLoad, SurfaceGauges
 from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from fsi.case import CaseBuilder, whole_spacings
+from fsi.boxes import whole_spacings
+from fsi.case import CaseBuilder
 from fsi.config import SPHParameters, dam_break_sound_speed
 from fsi.measurements import StructureLoad, SurfaceGauges
 from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main

@@ -39,10 +39,55 @@ def test_hydrostatic_start_matches_rho0_g_depth():
     np.testing.assert_allclose(s.density[dry], 1000.0)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_box_of_any_size_holds_the_particles_that_fit(dim):
+    """A tank 1.0 m and a block from 0.45 m at dp = 0.03 m (33.3 and 18.3
+    dp): 33 cells fill the tank from its corner and its upper walls stand on
+    0.99 m; the block's 18 cells would reach 0.99 m, so its last column,
+    centred dp/2 from that face, stays (exactly one dp from the first wall
+    particle) and nothing lies in a wall; the case reports what it holds."""
+    dp = 0.03
+    p = SPHParameters(dim=dim, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    y = 0.5 if dim == 3 else 0.0
+    case = (CaseBuilder(p).add_fluid_block((0.45, 0, 0), (1.0, y, 0.5))
+            .add_tank((0, 0, 0), (1.0, y, 1.0)).build("t"))
+    s = case.state
+    fluid, wall = s.position[s.fluid], s.position[s.kind == ParticleKind.FIXED_BOUNDARY]
+    assert fluid[:, 0].max() == pytest.approx(0.975)
+    side = (wall[:, 2] > 0) & ((wall[:, 1] > 0) & (wall[:, 1] < 0.48) if dim == 3 else True)   # not floor, not y walls
+    right_wall = wall[side & (wall[:, 0] > 0.9), 0]
+    assert right_wall.min() == pytest.approx(1.005)
+    columns = 16 if dim == 3 else 1                     # 0.5 m across: 16 cells, 0.48 m
+    assert case.fluid_count == 18 * 16 * columns
+    block = case.fluid_blocks[0]
+    asked = 0.55 * 0.5 * (0.5 if dim == 3 else 1.0)
+    assert block.volume_m3(dim, filled=False) == pytest.approx(asked)
+    filled = 0.54 * 0.48 * (0.48 if dim == 3 else 1.0)
+    assert block.volume_m3(dim) == pytest.approx(filled)
+    assert case.fluid_volume_m3 == pytest.approx(filled, rel=1e-6)
+    assert case.fluid_mass_kg == pytest.approx(1000.0 * filled, rel=1e-6)
+    np.testing.assert_allclose(case.containers[0].inner_upper_m[[0, 2]], [0.99, 0.99])
+
+
+def test_a_block_sharing_a_tank_face_off_its_lattice_leaves_the_wall_free():
+    """A block from 0.46 m to the tank's 1.0 m at dp = 0.03 m: its 18 cells
+    (0.475 + k dp) would put a column at 0.985 m, 0.015 m from the first
+    column of the tank's walls (1.005 m, outside the filled face at 0.99 m):
+    that column is left out, the next one (0.955 m) stays."""
+    p = SPHParameters(dim=2, particle_spacing_m=0.03, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0.46, 0, 0), (1.0, 0, 0.3)).add_tank((0, 0, 0), (1.0, 0, 0.6)).build("t")
+    fluid = case.state.position[case.state.fluid]
+    assert fluid[:, 0].max() == pytest.approx(0.955)
+    assert case.fluid_blocks[0].particles == 18 * 10
+    assert case.fluid_count == 17 * 10
+
+
 def test_bad_geometry_is_a_clear_error():
     p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0)
-    with pytest.raises(ConfigError, match="not a whole number of dp"):
-        CaseBuilder(p).add_fluid_block((0, 0, 0), (0.105, 0, 0.4))
+    with pytest.raises(ConfigError, match="thinner than dp"):
+        CaseBuilder(p).add_fluid_block((0, 0, 0), (0.019, 0, 0.4))
+    with pytest.raises(ConfigError, match="not a finite number"):
+        CaseBuilder(p).add_fluid_block((0, 0, 0), (float("nan"), 0, 0.4))
     with pytest.raises(ConfigError, match="thinner than dp"):
         CaseBuilder(p).add_fluid_block((0, 0, 0), (0.0, 0, 0.4))
     with pytest.raises(ConfigError, match="no fluid"):

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder, lattice
+from fsi.boxes import lattice
+from fsi.case import CaseBuilder
 from fsi.kernels import kernel_values
 from fsi.particles import SINGLE_ROUNDOFF
 from fsi.config import SPHParameters

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from fsi.case import lattice
+from fsi.boxes import lattice
 from fsi.config import KernelName
 from fsi.kernels import kernel_gradients, kernel_values
 

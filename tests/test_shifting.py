@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 import pytest
 
-from fsi.case import lattice
+from fsi.boxes import lattice
 from fsi.cli import _add_scheme_arguments, _scheme_options
 from fsi.config import ConfigError, SPHParameters
 from fsi.kernels import kernel_values

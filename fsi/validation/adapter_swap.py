@@ -53,6 +53,9 @@ class AdapterSwap(ValidationCase):
     name = "adapter_swap"
     dim = 2
     description = "the same floating-box and dam-break-with-two-cars scenes on the builtin and pybullet backends"
+    not_one_run = ("adapter_swap compares four runs (two scenes, each on the builtin and the pybullet backend), "
+                   "not one run: fsi validate adapter_swap runs and compares them")
+    has_error_metrics = False
 
     def __init__(self, config: AdapterSwapConfig = AdapterSwapConfig(), **scheme):
         self.config = config
@@ -63,6 +66,11 @@ class AdapterSwap(ValidationCase):
 
     def end_time_s(self) -> float:
         return self.config.contact_end_time_s
+
+    def build(self, dp: float) -> Case:
+        """The larger of the two scenes (the contact one): what a spacing is
+        checked against (fsi advise, fsi study)."""
+        return self.build_contact(dp)
 
     def build_floating(self, dp: float) -> Case:
         box = FloatingBox2D(FloatingBox2DConfig(), **self.scheme)

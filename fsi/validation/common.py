@@ -24,7 +24,7 @@ def case_parameters(scheme: dict, **case_values) -> SPHParameters:
 
 def reference_table(filename: str) -> tuple[list[str], np.ndarray]:
     """Column names and data of a CSV in fsi/validation/data (copied, with
-    their source headers, from shared/validation)."""
+    their source headers, from the project's experimental data set)."""
     text = files("fsi.validation").joinpath("data", filename).read_text()
     lines = [line for line in text.splitlines() if line and not line.startswith("#")]
     names = lines[0].split(",")
@@ -97,6 +97,14 @@ class ValidationCase:
     #: section lists 2 as well, and in_dimension(2) gives that section
     dims: tuple[int, ...] = ()
     description = ""
+    #: why `fsi run` refuses the case, where it is more than one run (a
+    #: comparison of runs): one line naming what to use instead; empty where
+    #: the case is one run
+    not_one_run = ""
+    #: whether the case measures error against data (metrics ending in
+    #: _error, which fsi advise targets); a comparison of runs with each
+    #: other has none
+    has_error_metrics = True
 
     def in_dimension(self, dim: int) -> "ValidationCase":
         raise NotImplementedError
@@ -134,6 +142,7 @@ class ValidationCase:
         dp = case.parameters.particle_spacing_m
         # at the start: leaving fluid is removed
         particles = case.state.count if restart is None else restart.run["particles"]
+        fluid_at_start = {"fluid_mass_kg": case.fluid_mass_kg, "fluid_volume_m3": case.fluid_volume_m3}
         simulation = Simulation(case, adapter=adapter if case.bodies else None)
         recorder = self.recorder(case)
         if restart is None:
@@ -158,7 +167,8 @@ class ValidationCase:
             metrics=metrics, reference=reference,
             passed=bool(passed and summary.status == "completed"),
             status=summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}",
-            notes={"removed_fluid": summary.removed_fluid, "leaked_fluid": summary.leaked_fluid, "timings_s": simulation.timings.as_dict()})
+            notes={"removed_fluid": summary.removed_fluid, "leaked_fluid": summary.leaked_fluid, **fluid_at_start,
+                   "timings_s": simulation.timings.as_dict()})
 
 
 def mean_relative_error(simulated: np.ndarray, expected: np.ndarray) -> float:

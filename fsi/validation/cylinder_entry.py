@@ -43,6 +43,8 @@ class CylinderEntry(ValidationCase):
     name = "cylinder_entry"
     dim = 2
     description = "Greenhow & Lin (1983) free 2D cylinder entering water, densities 500 and 1000 kg/m^3"
+    not_one_run = ("cylinder_entry is two runs, one per body density (500 and 1000 kg/m^3), each judged "
+                   "against its own experiment, not one run: fsi validate cylinder_entry runs both")
 
     def __init__(self, config: CylinderEntryConfig = CylinderEntryConfig(), **scheme):
         self.config = config

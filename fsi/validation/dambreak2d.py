@@ -54,9 +54,6 @@ class DamBreak2D(ValidationCase):
         c = self.config
         a = c.column_width_m
         height = c.column_height_ratio * a
-        columns = a / dp
-        if abs(columns - round(columns)) > 1e-6:
-            raise ValueError(f"dp = {dp} m must divide the column width a = {a} m a whole number of times")
         parameters = case_parameters(
             self.scheme, dim=2, particle_spacing_m=dp,
             sound_speed_m_s=dam_break_sound_speed(height, c.gravity_m_s2),
@@ -83,8 +80,17 @@ class DamBreak2D(ValidationCase):
 
         return Recorder(measure, interval_s=0.002)
 
-    def _curves(self, recorder):
-        a = self.config.column_width_m
+    @staticmethod
+    def _column(case: Case) -> tuple[float, float]:
+        """(width a, height) [m] of the column as filled: at a dp that does
+        not divide a, the particles that fit (fsi.case), and the curves are
+        scaled by what the run holds."""
+        block = case.fluid_blocks[0]
+        width, _, height = block.filled_upper_m - block.lower_m
+        return float(width), float(height)
+
+    def _curves(self, case, recorder):
+        a, column_height = self._column(case)
         g = self.config.gravity_m_s2
         t = recorder.column("time_s")
         _, front = reference_table("martin_moyce_1952_ocellaris_front_n2_2.csv")
@@ -92,11 +98,11 @@ class DamBreak2D(ValidationCase):
         front_t = front[:, 0] / math.sqrt(2 * g / a)
         height_t = height[:, 0] / math.sqrt(g / a)
         sim_front = recorder.column("front_m") / a
-        sim_height = recorder.column("column_height_m") / (self.config.column_height_ratio * a)
+        sim_height = recorder.column("column_height_m") / column_height
         return t, front, height, front_t, height_t, sim_front, sim_height
 
     def judge(self, case, recorder, summary):
-        t, front, height, front_t, height_t, sim_front, sim_height = self._curves(recorder)
+        t, front, height, front_t, height_t, sim_front, sim_height = self._curves(case, recorder)
         front_ok = front_t <= t[-1]
         height_ok = height_t <= t[-1]
         front_error = mean_relative_error(np.interp(front_t[front_ok], t, sim_front), front[front_ok, 1]) \
@@ -113,8 +119,8 @@ class DamBreak2D(ValidationCase):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        t, front, height, _, _, sim_front, sim_height = self._curves(recorder)
-        a = self.config.column_width_m
+        t, front, height, _, _, sim_front, sim_height = self._curves(case, recorder)
+        a, _ = self._column(case)
         g = self.config.gravity_m_s2
         figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
         left.plot(t * math.sqrt(2 * g / a), sim_front, label=f"fsi, dp = a/{a / case.parameters.particle_spacing_m:.0f}")

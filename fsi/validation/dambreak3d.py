@@ -5,7 +5,9 @@ Table 2. The front along the channel is compared with their surge front
 regression check of the 3D path as well as a throughput case.
 
 front_error as in dambreak2d: mean |Z_sim - Z_exp| / Z_exp, Z = x_front / a.
-Passed when front_error <= 0.15 (coarse 3D) and no fluid leaked.
+Passed when front_error <= 0.15 (coarse 3D), no fluid was ever found inside
+the channel's walls (`leaked`, fsi.guards) and none left the domain
+(`removed_fluid`).
 
 The scene is an extrusion across the channel, so it also runs as its 2D
 section when asked (`fsi validate dambreak3d --dim 2`): the same builder
@@ -90,9 +92,12 @@ class DamBreak3D(ValidationCase):
         t, z, front = self._front(recorder)
         usable = front[:, 0] <= t[-1]
         error = mean_relative_error(np.interp(front[usable, 0], t, z), front[usable, 1]) if usable.all() else float("nan")
-        metrics = {"front_error": error, "leaked": summary.removed_fluid}
-        reference = {"front_error": "<= 0.15 (Martin & Moyce 1952 Table 2, coarse 3D)", "leaked": "0"}
-        return metrics, reference, error <= 0.15 and summary.removed_fluid == 0
+        # leaked: fluid ever found inside the channel's walls; removed: fluid that left the domain
+        metrics = {"front_error": error, "leaked": summary.leaked_fluid, "removed_fluid": summary.removed_fluid}
+        reference = {"front_error": "<= 0.15 (Martin & Moyce 1952 Table 2, coarse 3D)", "leaked": "0",
+                     "removed_fluid": "0"}
+        passed = error <= 0.15 and summary.leaked_fluid == 0 and summary.removed_fluid == 0
+        return metrics, reference, passed
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib

@@ -60,9 +60,9 @@ class Lobovsky2D(ValidationCase):
         self.scheme = {**self.SCHEME_DEFAULTS, **scheme}
 
     def default_dp(self) -> float:
-        # the coarsest of the spacings the tank admits (10 mm / n) from which
-        # the peak stays in the band: 2.57, 2.82, 2.69, 2.34 and 2.42 rho g H
-        # at dp = 10, 5, 3.33, 2.5 and 2 mm (stop 18, docs/validation.md)
+        # the coarsest of the spacings 10 mm / n from which the peak stays in
+        # the band: 2.57, 2.82, 2.69, 2.34 and 2.42 rho g H at dp = 10, 5,
+        # 3.33, 2.5 and 2 mm (docs/validation.md)
         return 0.0025
 
     def build(self, dp: float) -> Case:

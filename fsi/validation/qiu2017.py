@@ -132,8 +132,7 @@ class Qiu2017Block(ValidationCase):
 
     def default_dp(self) -> float:
         # 3D: finer is not closer. At 3.06 mm the rising block's heave is damped
-        # harder and its y_error is 0.179 against 0.134 (docs/validation.md, stop 20);
-        # with the fluid fitted to the block it still rises slower (stop 30)
+        # harder and its y_error is 0.179 against 0.134 (docs/validation.md)
         return 0.004 if self.dim == 3 else 0.002
 
     def build(self, dp: float) -> Case:
@@ -192,14 +191,21 @@ class Qiu2017Block(ValidationCase):
         # a digitised first point a hair before t = 0 is the start
         sample_t = np.clip(data[:, 0], 0.0, None)
         covered = sample_t <= t[-1] + 1e-9
-        simulated = np.interp(sample_t[covered], t, recorder.column("block_y_m"))
-        y_error = float(np.sqrt(np.mean((simulated - data[covered, 1]) ** 2)) / self.config.block_height_m)
-        if not covered.all():         # the run stopped before the data's end
-            y_error = float("nan")
+        y_error = float("nan")        # where the run stopped before the data's end
+        if covered.all():
+            simulated = np.interp(sample_t, t, recorder.column("block_y_m"))
+            y_error = float(np.sqrt(np.mean((simulated - data[:, 1]) ** 2)) / self.config.block_height_m)
         metrics = {"y_error": y_error,
                    "max_abs_angle_deg": float(np.degrees(np.abs(recorder.column("block_angle_rad")).max()))}
         reference = {"y_error": "<= 0.10 (Qiu et al. 2017 experiment)"}
-        if self.config.starts_on_floor:
+        if self.config.starts_on_floor and not covered.all():
+            # a run shorter than the data (a few steps of `fsi run`): its rise is not done, and the
+            # reported-only checks below cost a minute of potential-flow solves, so they are left out
+            for name in ("heave_period_s", "speed_over_energy_bound_experiment", "speed_over_energy_bound_simulation",
+                         "water_on_top"):
+                metrics[name] = float("nan")
+                reference[name] = "not computed: the run ends before the experiment's data do"
+        elif self.config.starts_on_floor:
             least_swing = 0.05 * self.config.block_height_m
             metrics["heave_period_s"] = swing_period(swing_turns(t, recorder.column("block_y_m"), least_swing))
             reference["heave_period_s"] = (
