@@ -35,7 +35,10 @@ def filled_box(lower, upper, dp: float, dim: int) -> np.ndarray:
     lower = np.asarray(lower, dtype=float)
     filled = np.array(upper, dtype=float)
     for d in ([0, 2] if dim == 2 else [0, 1, 2]):
-        filled[d] = lower[d] + cells_that_fit(filled[d] - lower[d], dp) * dp
+        extent = filled[d] - lower[d]
+        cells = cells_that_fit(extent, dp)
+        if abs(extent - cells * dp) > WHOLE_TOLERANCE * dp:      # whole extents keep their corner to the bit
+            filled[d] = lower[d] + cells * dp
     return filled
 
 

@@ -103,7 +103,7 @@ class CaseBuilder:
 
     def add_fluid_block(self, lower, upper) -> "CaseBuilder":
         """Fluid filling the box [lower, upper] with the particles that fit
-        (the module's docstring); `fluid_blocks` of the built case says what
+        (fsi.boxes); `fluid_blocks` of the built case says what
         was filled."""
         lower, upper = self._box(lower, upper)
         points = lattice(lower, upper, self.dp, self.parameters.dim)
@@ -116,7 +116,7 @@ class CaseBuilder:
         """Floor and side walls around the open-topped box [inner_lower,
         inner_upper]; where an extent is not a whole number of dp, the walls
         stand on the faces of the box that the lattice from inner_lower fills
-        (the module's docstring)."""
+        (fsi.boxes)."""
         inner_lower, inner_upper = self._box(inner_lower, inner_upper)
         inner_upper = filled_box(inner_lower, inner_upper, self.dp, self.parameters.dim)
         layers = layers if layers is not None else self.parameters.wall_layers
@@ -175,6 +175,7 @@ class CaseBuilder:
         (a gate, a paddle). A named block's load can be measured
         (fsi.measurements.StructureLoad). Returns its group index."""
         lower, upper = self._box(lower, upper)
+        upper = filled_box(lower, upper, self.dp, self.parameters.dim)     # its ghost nodes mirror through the filled faces
         group = len(self._motions) if motion is not None else NO_GROUP
         kind = ParticleKind.MOVING_BOUNDARY if motion is not None else ParticleKind.FIXED_BOUNDARY
         if motion is not None:

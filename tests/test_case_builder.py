@@ -103,3 +103,19 @@ def test_bad_parameters_are_clear_errors():
         SPHParameters(dim=2, particle_spacing_m=0.1, sound_speed_m_s=10, gravity_m_s2=(0, -9.81, 0))
     with pytest.raises(ValueError):
         SPHParameters(dim=2, particle_spacing_m=0.1, sound_speed_m_s=10, kernel="quintic")
+
+
+def test_a_boundary_block_off_the_lattice_mirrors_its_ghost_nodes_through_its_filled_faces():
+    """A block 0.1 m wide at dp = 0.03 m holds 3 columns (0.015, 0.045,
+    0.075 m): its filled face is at 0.09 m, and the column next to it
+    mirrors through that face (mDBC ghost offset +0.03 m), not through 0.1 m."""
+    p = SPHParameters(dim=2, particle_spacing_m=0.03, sound_speed_m_s=20.0, wall_treatment="mdbc")
+    builder = CaseBuilder(p).add_fluid_block((0.2, 0, 0), (0.5, 0, 0.3)).add_tank((0, 0, 0), (0.6, 0, 0.6))
+    builder.add_boundary_block((0.3, 0, 0.4), (0.4, 0, 0.49))
+    s = builder.build("t").state
+    block = (s.kind == ParticleKind.FIXED_BOUNDARY) & (s.position[:, 2] > 0.4) & (s.position[:, 0] > 0.3) \
+        & (s.position[:, 0] < 0.5)
+    x = s.position[block, 0]
+    np.testing.assert_allclose(np.unique(np.round(x, 6)), [0.315, 0.345, 0.375])
+    last = block & np.isclose(s.position[:, 0], 0.375) & np.isclose(s.position[:, 2], 0.445)
+    np.testing.assert_allclose(s.ghost_offset[last][0], [0.03, 0.0, 0.0], atol=1e-12)
