@@ -76,3 +76,26 @@ def test_advise_on_a_comparison_of_runs_is_refused_before_any_compute(capsys):
     assert main(["advise", "adapter_swap", "--target", "swap_position_error=0.05"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "no error metric" in lines[0]
+
+
+def test_still_water_at_a_dp_that_does_not_divide_the_tank_is_judged_against_the_water_it_holds():
+    """hydrostatic2d at dp = 0.0375 m: 26 cells fill 0.975 m of the 1 m tank
+    and depth. Its hydrostatic start must read an error near zero at t = 0;
+    judged against the asked 1 m it would read 0.025."""
+    from fsi.system import Simulation
+    case = get_case("hydrostatic2d")
+    built = case.build(0.0375)
+    recorder = case.recorder(built)
+    recorder(Simulation(built))
+    assert recorder.rows[0]["pressure_error"] < 0.002
+    assert recorder.rows[0]["leaked"] == 0
+
+
+def test_the_wall_pressure_gauge_stands_on_the_wall_as_built():
+    """lobovsky2d at dp = 4.5 mm: 357 cells fill 1.6065 m of the 1.61 m tank;
+    the sensor sits h from that wall, not inside it."""
+    case = get_case("lobovsky2d")
+    built = case.build(0.0045)
+    wall = built.containers[0].inner_upper_m[0]
+    assert wall == pytest.approx(357 * 0.0045)
+    assert case.sensor_point(built)[0, 0] == pytest.approx(wall - built.parameters.smoothing_length_m)

@@ -82,14 +82,17 @@ class DamBreak3D(ValidationCase):
             return {"front_m": float(x.max())}
         return Recorder(measure, interval_s=0.002)
 
-    def _front(self, recorder):
-        c = self.config
+    def _front(self, case, recorder):
+        """Z = x / a against T = t sqrt(2g/a), a the column's width as filled
+        (at a dp that does not divide it, the particles that fit, fsi.boxes)."""
+        block = case.fluid_blocks[0]
+        a = float(block.filled_upper_m[0] - block.lower_m[0])
         _, front = reference_table("martin_moyce_1952_ocellaris_front_n2_2.csv")
-        t = recorder.column("time_s") * math.sqrt(2 * c.gravity_m_s2 / c.column_width_m)
-        return t, recorder.column("front_m") / c.column_width_m, front
+        t = recorder.column("time_s") * math.sqrt(2 * self.config.gravity_m_s2 / a)
+        return t, recorder.column("front_m") / a, front
 
     def judge(self, case, recorder, summary):
-        t, z, front = self._front(recorder)
+        t, z, front = self._front(case, recorder)
         usable = front[:, 0] <= t[-1]
         error = mean_relative_error(np.interp(front[usable, 0], t, z), front[usable, 1]) if usable.all() else float("nan")
         # leaked: fluid ever found inside the channel's walls; removed: fluid that left the domain
@@ -103,7 +106,7 @@ class DamBreak3D(ValidationCase):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        t, z, front = self._front(recorder)
+        t, z, front = self._front(case, recorder)
         figure, axis = plt.subplots(figsize=(6, 4))
         axis.plot(t, z, label="fsi 3D")
         axis.plot(front[:, 0], front[:, 1], "ko", label="Martin & Moyce (1952)")

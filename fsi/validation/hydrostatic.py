@@ -65,37 +65,45 @@ class Hydrostatic(ValidationCase):
     def end_time_s(self) -> float:
         return self.config.end_time_s
 
-    def _interior(self, position, h):
-        c = self.config
-        inside = (position[:, 0] > 2 * h) & (position[:, 0] < c.tank_width_m - 2 * h) & (position[:, 2] > 2 * h)
-        if c.dim == 3:
-            inside &= (position[:, 1] > 2 * h) & (position[:, 1] < c.tank_width_m - 2 * h)
+    @staticmethod
+    def _water(case: Case) -> tuple[float, float]:
+        """(depth H, width) [m] of the water as filled: at a dp that does not
+        divide the tank, the particles that fit (fsi.boxes), and the exact
+        pressure is that of the water the run holds."""
+        block = case.fluid_blocks[0]
+        width, _, depth = block.filled_upper_m - block.lower_m
+        return float(depth), float(width)
+
+    def _interior(self, position, h, width):
+        inside = (position[:, 0] > 2 * h) & (position[:, 0] < width - 2 * h) & (position[:, 2] > 2 * h)
+        if self.config.dim == 3:
+            inside &= (position[:, 1] > 2 * h) & (position[:, 1] < width - 2 * h)
         return inside
 
-    def _leaked(self, position):
-        c = self.config
-        outside = (position[:, 0] < 0) | (position[:, 0] > c.tank_width_m) | (position[:, 2] < 0)
-        if c.dim == 3:
-            outside |= (position[:, 1] < 0) | (position[:, 1] > c.tank_width_m)
+    def _leaked(self, position, width):
+        outside = (position[:, 0] < 0) | (position[:, 0] > width) | (position[:, 2] < 0)
+        if self.config.dim == 3:
+            outside |= (position[:, 1] < 0) | (position[:, 1] > width)
         return int(outside.sum())
 
     def recorder(self, case: Case) -> Recorder:
         p = case.parameters
         c = self.config
-        rho_g_h = p.reference_density_kg_m3 * c.gravity_m_s2 * c.depth_m
+        depth, width = self._water(case)
+        rho_g_h = p.reference_density_kg_m3 * c.gravity_m_s2 * depth
 
         def measure(simulation):
             state = simulation.state
             fluid = state.fluid
             position = state.position[fluid]
             p_sim = pressure(state.density[fluid], p.reference_density_kg_m3, p.tait_b_pa, p.eos_gamma)
-            p_exact = p.reference_density_kg_m3 * c.gravity_m_s2 * (c.depth_m - position[:, 2])
-            interior = self._interior(position, p.smoothing_length_m)
+            p_exact = p.reference_density_kg_m3 * c.gravity_m_s2 * (depth - position[:, 2])
+            interior = self._interior(position, p.smoothing_length_m, width)
             error = math.sqrt(float(np.mean((p_sim[interior] - p_exact[interior]) ** 2))) / rho_g_h
             bottom = interior & (position[:, 2] < 4 * p.particle_spacing_m)
             return {"pressure_error": error,
                     "bottom_pressure_ratio": float(np.mean(p_sim[bottom] / p_exact[bottom])) if bottom.any() else 0.0,
-                    "leaked": self._leaked(position) + simulation.removed_fluid,
+                    "leaked": self._leaked(position, width) + simulation.removed_fluid,
                     "max_speed_m_s": float(np.sqrt((state.velocity[fluid] ** 2).sum(axis=1)).max())}
 
         return Recorder(measure, interval_s=0.05)

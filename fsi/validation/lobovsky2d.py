@@ -82,22 +82,31 @@ class Lobovsky2D(ValidationCase):
         return c.end_time_star / math.sqrt(c.gravity_m_s2 / c.column_height_m)
 
     def sensor_point(self, case: Case) -> np.ndarray:
-        c = self.config
-        return np.array([[c.tank_length_m - case.parameters.smoothing_length_m, 0.0, c.sensor_height_m]])
+        """On the far wall as built (at a dp that does not divide the tank,
+        its filled face, fsi.boxes), h into the fluid."""
+        wall_x = case.containers[0].inner_upper_m[0]
+        return np.array([[wall_x - case.parameters.smoothing_length_m, 0.0, self.config.sensor_height_m]])
+
+    @staticmethod
+    def _column_height_m(case: Case) -> float:
+        """H as filled: the scale of time and pressure for the run's own column."""
+        block = case.fluid_blocks[0]
+        return float(block.filled_upper_m[2] - block.lower_m[2])
 
     def recorder(self, case: Case) -> Recorder:
         point = self.sensor_point(case)
         return Recorder(lambda simulation: {"sensor2_pa": float(pressure_at(point, simulation)[0])},
                         interval_s=self.config.sample_interval_s)
 
-    def _scaled(self, recorder):
+    def _scaled(self, case, recorder):
         c = self.config
-        t_star = recorder.column("time_s") * math.sqrt(c.gravity_m_s2 / c.column_height_m)
-        p_star = recorder.column("sensor2_pa") / (1000.0 * c.gravity_m_s2 * c.column_height_m)
+        height = self._column_height_m(case)
+        t_star = recorder.column("time_s") * math.sqrt(c.gravity_m_s2 / height)
+        p_star = recorder.column("sensor2_pa") / (case.parameters.reference_density_kg_m3 * c.gravity_m_s2 * height)
         return t_star, p_star
 
     def judge(self, case, recorder, summary):
-        t_star, p_star = self._scaled(recorder)
+        t_star, p_star = self._scaled(case, recorder)
         peak = int(np.argmax(p_star))
         _, band = reference_table(REFERENCE_FILE)
         first_impact = band[:, 0] < 3.5
@@ -117,7 +126,7 @@ class Lobovsky2D(ValidationCase):
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        t_star, p_star = self._scaled(recorder)
+        t_star, p_star = self._scaled(case, recorder)
         _, band = reference_table(REFERENCE_FILE)
         figure, axis = plt.subplots(figsize=(7, 4))
         axis.fill_between(band[:, 0], band[:, 1], band[:, 3], color="0.8", label="experiment 2.5-97.5 %")
