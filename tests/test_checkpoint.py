@@ -84,8 +84,10 @@ def test_a_missing_or_foreign_checkpoint_is_a_clear_error(tmp_path, capsys):
     checkpoint.save(tmp_path / checkpoint.FILE_NAME, simulation, {"kind": "validation", "name": "box"}, [])
     assert main(["run", "dambreak2d", "--restart", str(tmp_path)]) == 2
     assert "is a run of 'box', not 'dambreak2d'" in capsys.readouterr().err
-    assert main(["run", "box", "--restart", str(tmp_path), "--dp", "0.01"]) == 2
+    assert main(["run", "dambreak2d", "--restart", str(tmp_path), "--dp", "0.01"]) == 2
     assert "drop --dp" in capsys.readouterr().err
+    assert main(["run", "box", "--restart", str(tmp_path)]) == 2
+    assert "unknown scenario or validation case 'box'" in capsys.readouterr().err
 
 
 COMMAND = [sys.executable, "-m", "fsi.cli", "run", "dambreak2d", "--dp", "0.00714375", "--t-end", "0.3",

@@ -52,8 +52,8 @@ def test_unknown_case_and_bad_dp_are_clear_errors(capsys):
     assert "unknown validation case 'no_such_case'" in capsys.readouterr().err
     assert main(["validate", "dambreak2d", "--dp", "-1"]) == 2
     assert "--dp must be positive" in capsys.readouterr().err
-    assert main(["validate", "dambreak2d", "--dp", "0.0123"]) == 2
-    assert "whole number" in capsys.readouterr().err
+    assert main(["validate", "dambreak2d", "--dp", "0.2"]) == 2        # wider than the 57 mm column
+    assert "thinner than dp" in capsys.readouterr().err
 
 
 def test_bad_bench_arguments_are_clear_errors_before_any_measurement(capsys):

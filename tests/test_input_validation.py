@@ -128,9 +128,13 @@ def test_a_scene_too_large_for_the_memory():
         check_memory(case, memory_bytes=1000)
 
 
-def test_a_box_that_is_not_a_whole_number_of_spacings():
-    with pytest.raises(ConfigError, match="not a whole number of dp"):
-        tank(dp=0.03).add_fluid_block((0, 0, 0), (0.1, 0, 0.1))
+def test_a_box_thinner_than_a_spacing_or_with_a_corner_not_a_number():
+    """A box of any size holds the particles that fit (tests/test_case_builder.py);
+    one that holds none, or whose corner is not a number, is refused."""
+    with pytest.raises(ConfigError, match="thinner than dp"):
+        tank(dp=0.03).add_fluid_block((0, 0, 0), (0.029, 0, 0.1))
+    with pytest.raises(ConfigError, match="not a finite number"):
+        tank(dp=0.03).add_fluid_block((0, 0, 0), (0.1, 0, float("inf")))
 
 
 def test_guard_and_run_settings():
