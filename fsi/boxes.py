@@ -8,7 +8,7 @@ A user gives sizes in metres and picks dp for accuracy, so an extent need
 not be a whole number of dp: where it is not, the box that the particles
 represent (`filled_box`) ends short of `upper` by less than dp. A tank's
 upper walls stand on that face, and fluid that would lie in them is left
-out (`in_tank_walls`). Where every extent is a whole number of dp this is
+out (`CaseBuilder.build`). Where every extent is a whole number of dp this is
 the lattice of the surfaces' convention in fsi.case, unchanged.
 """
 from __future__ import annotations
@@ -79,33 +79,11 @@ class FluidBlock:
     filled_upper_m: np.ndarray            # the corner of the particles' box (see the module's docstring)
     particles: int                        # laid in the block, before any solid or tank wall took its place
 
+    def extent_m(self, filled: bool = True) -> np.ndarray:
+        """(3,) [m] the block's size along x, y, z, as filled or as asked (y 0 in 2D)."""
+        return (self.filled_upper_m if filled else self.upper_m) - self.lower_m
+
     def volume_m3(self, dim: int, filled: bool = True) -> float:
         """[m^3; m^2, per metre of depth, in 2D] the block's volume, as filled or as asked."""
-        upper = self.filled_upper_m if filled else self.upper_m
-        extent = (upper - self.lower_m)[[0, 2] if dim == 2 else [0, 1, 2]]
-        return float(np.prod(extent))
+        return float(np.prod(self.extent_m(filled)[[0, 2] if dim == 2 else [0, 1, 2]]))
 
-
-def in_tank_walls(points: np.ndarray, containers, dp: float, dim: int) -> np.ndarray:
-    """Mask of the points (M, 3) [m] that lie in a tank's walls
-    (fsi.guards.Container), closer than dp/2 to a face from inside or past
-    it: where a block whose upper face is a tank's but whose lattice is not
-    (a block from x = 0.46 m to a tank's 1.0 m at dp = 0.03 m) would put a
-    particle up to dp/2 past the face its walls stand on. Above the tank's
-    open top nothing is in its walls."""
-    axes = [0, 2] if dim == 2 else [0, 1, 2]
-    margin = 0.5 * dp * (1 - WHOLE_TOLERANCE)
-    in_walls = np.zeros(len(points), dtype=bool)
-    for tank in containers:
-        outer_lower = tank.inner_lower_m - tank.wall_thickness_m
-        outer_upper = tank.inner_upper_m + tank.wall_thickness_m
-        inside_outer, inside_inner = np.ones_like(in_walls), np.ones_like(in_walls)
-        for d in axes:
-            x = points[:, d]
-            top = tank.inner_upper_m[d] if d == 2 else outer_upper[d]     # open-topped
-            inside_outer &= (x > outer_lower[d]) & (x < top)
-            inside_inner &= x >= tank.inner_lower_m[d] + margin
-            if d != 2:
-                inside_inner &= x <= tank.inner_upper_m[d] - margin
-        in_walls |= inside_outer & ~inside_inner
-    return in_walls

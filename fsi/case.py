@@ -17,9 +17,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .bodies import BodyState, DegreesOfFreedom, RigidBodySpec
-from .boxes import FluidBlock, cells_that_fit, filled_box, in_tank_walls, lattice
+from .boxes import WHOLE_TOLERANCE, FluidBlock, cells_that_fit, filled_box, lattice
 from .config import ConfigError, DomainBounds, SPHParameters, WallTreatment
-from .guards import Container
+from .guards import Container, points_in_walls
 from .motion import PrescribedMotion
 from .particles import NO_GROUP, ParticleKind, ParticleState
 from .terms.eos import density_from_pressure
@@ -301,13 +301,17 @@ class CaseBuilder:
         return pressure
 
     def _keep_fluid_out_of_tank_walls(self) -> None:
-        """Drop fluid that lies in a tank's walls (fsi.boxes.in_tank_walls):
-        a block whose upper face is a tank's but whose lattice is not."""
+        """Drop fluid closer than dp/2 to a tank's inner face or past it: a
+        block whose upper face is a tank's but whose lattice is not (a block
+        from x = 0.46 m to a tank's 1.0 m at dp = 0.03 m) would put a particle
+        up to dp/2 past the face its walls stand on (fsi.boxes). Blocks and
+        tanks of whole-dp extents on one lattice lose nothing."""
         if not self._containers:
             return
+        margin = -0.5 * self.dp * (1 - WHOLE_TOLERANCE)      # negative: within dp/2 inside a face counts
         for i, chunk in enumerate(self._chunks):
             if chunk.kind == ParticleKind.FLUID and len(chunk.points):
-                in_walls = in_tank_walls(chunk.points, self._containers, self.dp, self.parameters.dim)
+                in_walls = points_in_walls(chunk.points, self._containers, margin, self.parameters.dim)
                 if in_walls.any():
                     self._chunks[i] = chunk._replace(points=chunk.points[~in_walls])
 

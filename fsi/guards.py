@@ -101,10 +101,18 @@ class Container:
         side wall: past the first layer of wall particles, where no fluid
         particle can be unless it is leaking through (above the walls' top,
         water that overtops is not a leak)."""
-        inside = np.empty(len(position), dtype=bool)
-        _inside_walls_mask(np.ascontiguousarray(position, dtype=np.float64), container_table([self]), 0.5 * dp,
-                           dim, inside)
-        return inside
+        return points_in_walls(position, [self], 0.5 * dp, dim)
+
+
+def points_in_walls(position: np.ndarray, containers, margin_m: float, dim: int) -> np.ndarray:
+    """Mask of the points (M, 3) [m] in a container's walls: below their
+    top, within their outer faces, and past an inner face by more than
+    margin_m [m]; a negative margin_m takes in the points closer than
+    |margin_m| to an inner face from inside as well."""
+    inside = np.empty(len(position), dtype=bool)
+    _inside_walls_mask(np.ascontiguousarray(position, dtype=np.float64), container_table(containers), margin_m,
+                       dim, inside)
+    return inside
 
 
 def fluid_inside_walls(state: ParticleState, containers, dp: float, dim: int) -> np.ndarray:

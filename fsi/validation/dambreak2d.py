@@ -85,8 +85,7 @@ class DamBreak2D(ValidationCase):
         """(width a, height) [m] of the column as filled: at a dp that does
         not divide a, the particles that fit (fsi.case), and the curves are
         scaled by what the run holds."""
-        block = case.fluid_blocks[0]
-        width, _, height = block.filled_upper_m - block.lower_m
+        width, _, height = case.fluid_blocks[0].extent_m()
         return float(width), float(height)
 
     def _curves(self, case, recorder):

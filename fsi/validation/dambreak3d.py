@@ -85,8 +85,7 @@ class DamBreak3D(ValidationCase):
     def _front(self, case, recorder):
         """Z = x / a against T = t sqrt(2g/a), a the column's width as filled
         (at a dp that does not divide it, the particles that fit, fsi.boxes)."""
-        block = case.fluid_blocks[0]
-        a = float(block.filled_upper_m[0] - block.lower_m[0])
+        a = float(case.fluid_blocks[0].extent_m()[0])
         _, front = reference_table("martin_moyce_1952_ocellaris_front_n2_2.csv")
         t = recorder.column("time_s") * math.sqrt(2 * self.config.gravity_m_s2 / a)
         return t, recorder.column("front_m") / a, front

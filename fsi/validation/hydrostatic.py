@@ -65,15 +65,6 @@ class Hydrostatic(ValidationCase):
     def end_time_s(self) -> float:
         return self.config.end_time_s
 
-    @staticmethod
-    def _water(case: Case) -> tuple[float, float]:
-        """(depth H, width) [m] of the water as filled: at a dp that does not
-        divide the tank, the particles that fit (fsi.boxes), and the exact
-        pressure is that of the water the run holds."""
-        block = case.fluid_blocks[0]
-        width, _, depth = block.filled_upper_m - block.lower_m
-        return float(depth), float(width)
-
     def _interior(self, position, h, width):
         inside = (position[:, 0] > 2 * h) & (position[:, 0] < width - 2 * h) & (position[:, 2] > 2 * h)
         if self.config.dim == 3:
@@ -89,7 +80,9 @@ class Hydrostatic(ValidationCase):
     def recorder(self, case: Case) -> Recorder:
         p = case.parameters
         c = self.config
-        depth, width = self._water(case)
+        # the water as filled: at a dp that does not divide the tank, the particles that fit
+        # (fsi.boxes), and the exact pressure is that of the water the run holds
+        width, _, depth = (float(size) for size in case.fluid_blocks[0].extent_m())
         rho_g_h = p.reference_density_kg_m3 * c.gravity_m_s2 * depth
 
         def measure(simulation):

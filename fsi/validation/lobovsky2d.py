@@ -87,12 +87,6 @@ class Lobovsky2D(ValidationCase):
         wall_x = case.containers[0].inner_upper_m[0]
         return np.array([[wall_x - case.parameters.smoothing_length_m, 0.0, self.config.sensor_height_m]])
 
-    @staticmethod
-    def _column_height_m(case: Case) -> float:
-        """H as filled: the scale of time and pressure for the run's own column."""
-        block = case.fluid_blocks[0]
-        return float(block.filled_upper_m[2] - block.lower_m[2])
-
     def recorder(self, case: Case) -> Recorder:
         point = self.sensor_point(case)
         return Recorder(lambda simulation: {"sensor2_pa": float(pressure_at(point, simulation)[0])},
@@ -100,7 +94,7 @@ class Lobovsky2D(ValidationCase):
 
     def _scaled(self, case, recorder):
         c = self.config
-        height = self._column_height_m(case)
+        height = float(case.fluid_blocks[0].extent_m()[2])       # H as filled: the run's own column
         t_star = recorder.column("time_s") * math.sqrt(c.gravity_m_s2 / height)
         p_star = recorder.column("sensor2_pa") / (case.parameters.reference_density_kg_m3 * c.gravity_m_s2 * height)
         return t_star, p_star
