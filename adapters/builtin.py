@@ -55,13 +55,13 @@ from functools import cached_property, lru_cache
 import numpy as np
 from numba import njit
 
-from fsi.bodies import BodyState, RigidBodySpec, Wrench
+from fsi.bodies.types import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.rotation import (conjugate, from_matrix, from_rotation_vector, multiply, multiply_compiled, normalised,
-                          to_matrix)
+from fsi.bodies.rotation import (conjugate, from_matrix, from_rotation_vector, multiply, multiply_compiled,
+                                 normalised, to_matrix)
 
-from .contact_solve import solve_contacts, warm_start
-from .fcl_contact import Contact, MeshContacts
+from fsi.adapters.contact_solve import solve_contacts, warm_start
+from fsi.adapters.fcl_contact import Contact, MeshContacts
 
 
 @dataclass
@@ -141,7 +141,7 @@ class BuiltinAdapter:
         self._bodies: list[_Body] = []
         self._statics: list[tuple[str, object]] = []
         self._contacts = MeshContacts()
-        #: bodies neither integrated nor tested for contact (fsi.coupling: asleep until wet)
+        #: bodies neither integrated nor tested for contact (fsi.bodies.coupling: asleep until wet)
         self._held: set[int] = set()
         #: body or structure name -> what its contact shape is ("convex hull",
         #: "N convex parts (its connected components)", or the hull of a concave mesh)
@@ -251,7 +251,7 @@ class BuiltinAdapter:
             b.angular_momentum = b.world_inertia() @ omega
         b.last_dt = 0.0
 
-    # -- checkpoints (fsi.checkpoint): the exact internal state -----------------
+    # -- checkpoints (fsi.run.checkpoint): the exact internal state -----------------
     def save_state(self) -> dict[str, np.ndarray]:
         """Half-step velocities and momenta, the last step, the held wrench and
         the last contact forces of every body: a restart continues bit for bit."""
@@ -461,7 +461,7 @@ def _damping_ratio(restitution: float, step: float) -> float:
 def _contact_parts(mesh) -> tuple[list, str]:
     """The convex parts fcl collides, and what they are: a concave piece
     (no convex decomposition without an extra package) enters as its hull."""
-    from fsi.geometry import convex_parts          # trimesh, only once there is a mesh
+    from fsi.build.geometry import convex_parts          # trimesh, only once there is a mesh
     parts, description = convex_parts(mesh)
     if parts:
         return parts, description

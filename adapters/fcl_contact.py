@@ -2,7 +2,7 @@
 
 Each body (in its body frame) and each static structure (in the world)
 enters as convex parts: the hulls of its convex pieces
-(fsi.geometry.convex_parts: the mesh, or its connected components when each
+(fsi.build.geometry.convex_parts: the mesh, or its connected components when each
 is convex); a concave piece enters as its hull, hollows filled. For a touching pair fcl's GJK/EPA gives the contact normal
 n and the penetration depth d; fcl's mesh-mesh (BVH) depths are not usable
 for penalty forces, since coplanar faces report the whole thickness.
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .contact_solve import cross, dot
+from fsi.adapters.contact_solve import cross, dot
 
 try:
     import fcl

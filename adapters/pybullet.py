@@ -49,10 +49,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fsi.bodies import BodyState, RigidBodySpec, Wrench
+from fsi.bodies.types import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
-from fsi.geometry import convex_parts
-from fsi.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised
+from fsi.build.geometry import convex_parts
+from fsi.bodies.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised
 
 try:
     import pybullet
@@ -194,7 +194,7 @@ class PyBulletAdapter:
 
     def set_held(self, body: int, held: bool) -> None:
         """A held body is static in Bullet (mass 0: not integrated, and never
-        tested against the static geometry) until released (fsi.coupling's
+        tested against the static geometry) until released (fsi.bodies.coupling's
         asleep-until-wet bodies)."""
         self._check(body)
         if held == (body in self._held):
@@ -259,7 +259,7 @@ class PyBulletAdapter:
     def _body_shape(self, mesh) -> tuple[int, str]:
         """A body's or structure's collision shape from its mesh (in the shape's
         frame), and what it is: the hulls of its convex pieces
-        (fsi.geometry.convex_parts), else a V-HACD decomposition."""
+        (fsi.build.geometry.convex_parts), else a V-HACD decomposition."""
         parts, description = convex_parts(mesh)
         if not parts:
             return self._decomposed_shape(mesh)

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from .config import ConfigError, DensityDiffusion, IntegratorName, KernelName, MdbcSlip, WallTreatment
+from fsi.config import ConfigError, DensityDiffusion, IntegratorName, KernelName, MdbcSlip, WallTreatment
 
 
 def _scheme_options(args) -> dict:
@@ -44,8 +44,8 @@ def _add_scheme_arguments(parser):
 
 
 def cmd_list(args) -> int:
-    from .scene import scenario_entries
-    from .validation import CASES, get_case
+    from fsi.run.scene import scenario_entries
+    from fsi.validation import CASES, get_case
     scenarios = scenario_entries()
     width = max(len(name) for name in [*CASES, *scenarios]) + 2
     for name, entry in scenarios.items():
@@ -60,12 +60,12 @@ def cmd_list(args) -> int:
 def _check_adapter(args) -> None:
     """An unknown or uninstalled backend is refused before any compute."""
     if args.adapter is not None:
-        from .backends import make_adapter
+        from fsi.bodies.backends import make_adapter
         make_adapter(args.adapter)
 
 
 def cmd_validate(args) -> int:
-    from .validation import get_case
+    from fsi.validation import get_case
     case = get_case(args.name, dim=args.dim, **_scheme_options(args))
     if args.dp is not None and args.dp <= 0:
         raise ConfigError(f"--dp must be positive, got {args.dp}")
@@ -84,7 +84,7 @@ def cmd_validate(args) -> int:
 
 
 def _checkpoint_policy(args):
-    from .checkpoint import CheckpointPolicy
+    from fsi.run.checkpoint import CheckpointPolicy
     if args.checkpoint_every_steps is None and args.checkpoint_every_s is None:
         return CheckpointPolicy()
     return CheckpointPolicy(every_steps=args.checkpoint_every_steps, every_wall_s=args.checkpoint_every_s)
@@ -92,7 +92,7 @@ def _checkpoint_policy(args):
 
 def _restart(args):
     """The checkpoint of --restart DIR, after checking the command line agrees with it."""
-    from . import checkpoint
+    from fsi.run import checkpoint
     given = [flag for flag, value in (("--dp", args.dp), ("--dim", args.dim), ("--out", args.out),
                                       ("--output-interval", args.output_interval), ("--adapter", args.adapter))
              if value is not None] + (["scheme options"] if _scheme_options(args) else [])
@@ -106,8 +106,8 @@ def _restart(args):
 
 
 def cmd_run(args) -> int:
-    from .scene import config_from_json, configure, print_summary, run_scene, scenario_entries
-    from .validation import CASES, get_case
+    from fsi.run.scene import config_from_json, configure, print_summary, run_scene, scenario_entries
+    from fsi.validation import CASES, get_case
     scenarios = scenario_entries()
     if args.name not in scenarios:
         if args.name not in CASES:
@@ -151,9 +151,9 @@ def cmd_run(args) -> int:
 
 
 def _run_validation_case(args, restart=None) -> int:
-    from .io import RunWriter, write_text_atomic
-    from .scene import writable_directory
-    from .validation import get_case
+    from fsi.run.io import RunWriter, write_text_atomic
+    from fsi.run.scene import writable_directory
+    from fsi.validation import get_case
     if restart is None:
         scheme, adapter = _scheme_options(args), args.adapter
         _check_adapter(args)
@@ -187,14 +187,14 @@ def _run_validation_case(args, restart=None) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plots import plot_run
+    from fsi.run.plots import plot_run
     for path in plot_run(Path(args.run_dir)):
         print(path)
     return 0
 
 
 def cmd_bench(args) -> int:
-    from .bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
+    from fsi.workflows.bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
     threads = tuple(int(t) for t in args.threads.split(","))
     cases = tuple(args.cases.split(","))
     sizes = (SUMMARY_SIZE,) if args.summary and args.sizes is None else tuple((args.sizes or "small,medium,large").split(","))
@@ -229,7 +229,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_ensemble(args) -> int:
-    from . import ensemble
+    from fsi.workflows import ensemble
     parameters = {}
     for text in args.param or []:
         name, values = ensemble.parse_parameter(text)
@@ -275,8 +275,8 @@ def _spacings(text):
 
 
 def cmd_advise(args) -> int:
-    from .advise import advise, describe, parse_target
-    from .validation import CASES, get_case
+    from fsi.workflows.advise import advise, describe, parse_target
+    from fsi.validation import CASES, get_case
     if args.case not in CASES:
         raise ConfigError(f"unknown validation case {args.case!r}; known: {', '.join(sorted(CASES))}")
     if not get_case(args.case).has_error_metrics:
@@ -295,7 +295,7 @@ def cmd_advise(args) -> int:
 
 
 def cmd_study(args) -> int:
-    from .study import plan, run_study
+    from fsi.workflows.study import plan, run_study
 
     points = plan(args.case, _spacings(args.dp) if args.dp else None,
                   [v.strip() for v in args.variants.split(",")] if args.variants else None)

@@ -91,19 +91,19 @@ class SPHParameters:
     # spring (density rises on approach, falls back on parting) and needs a
     # dashpot for a body to come to rest
     contact_viscosity_alpha: float = 1.0
-    laminar_viscosity_m2_s: float = 0.0       # nu0 [m^2/s] of fsi.terms.laminar (water 1e-6); 0 = off
+    laminar_viscosity_m2_s: float = 0.0       # nu0 [m^2/s] of fsi.sph.terms.laminar (water 1e-6); 0 = off
     xsph_epsilon: float = 0.5         # [-] (seed Eq. 9); 0 switches XSPH off
     shepard_every_steps: int = 30     # M (seed Eqs. 10-11); 0 switches it off
     density_diffusion: DensityDiffusion = DensityDiffusion.NONE
     density_diffusion_delta: float = 0.1      # delta [-] of the diffusion term
-    # A [-] of Fickian particle shifting (fsi.terms.shifting; Lind et al. 2012),
+    # A [-] of Fickian particle shifting (fsi.sph.terms.shifting; Lind et al. 2012),
     # about 2 where used; 0 switches it off
     shifting_coefficient: float = 0.0
     # div r [-] below which a fluid particle counts as free surface and is not
     # shifted; None: DualSPHysics's 1.5 in 2D, 2.75 in 3D
     shifting_free_surface_divergence: float | None = None
     wall_treatment: WallTreatment = WallTreatment.DBC
-    mdbc_slip: MdbcSlip = MdbcSlip.ZERO       # fixed walls' velocity under mDBC (fsi.terms.mdbc); DBC ignores it
+    mdbc_slip: MdbcSlip = MdbcSlip.ZERO       # fixed walls' velocity under mDBC (fsi.sph.terms.mdbc); DBC ignores it
     integrator: IntegratorName = IntegratorName.VERLET
     verlet_euler_every_steps: int = 40        # Euler corrective step period
     cfl_number: float = 0.2           # [-] (Monaghan & Kos 1999)
@@ -179,8 +179,8 @@ class SPHParameters:
     def particle_mass_kg(self) -> float:
         """rho0 dp^dim [kg] (per metre of depth in 2D): a lattice particle's.
         The fluid fitted around a solid carries its share of the water instead
-        (fsi.geometry.water_shares_2d, water_shares_3d), and a 3D solid's
-        particles their cell of its fitted lattice (fsi.geometry.solid_lattice),
+        (fsi.build.geometry.water_shares_2d, water_shares_3d), and a 3D solid's
+        particles their cell of its fitted lattice (fsi.build.geometry.solid_lattice),
         so ParticleState.mass varies."""
         return self.reference_density_kg_m3 * self.particle_spacing_m ** self.dim
 

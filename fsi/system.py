@@ -15,22 +15,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .case import Case
-from .config import GuardLimits, RunControl, WallTreatment
-from .guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, container_table,
-                     exclude_out_of_band_fluid, fluid_inside_walls, needs_attention, remove_escaped_fluid)
-from .integrators import make_integrator
-from .memory import release_freed_memory
-from .backends import DEFAULT_BACKEND, make_adapter
-from .bodies import RigidBodyAdapter
-from .coupling import BodyCoupling
-from .neighbors import CellList, GridStorage
-from .particles import ParticleState
-from .preflight import check_case
-from .rates import FluidRates, Rates
-from .terms.mdbc import apply_mdbc
-from .terms.shepard import apply_shepard
-from .timestep import stable_time_step
+from fsi.build.case import Case
+from fsi.config import GuardLimits, RunControl, WallTreatment
+from fsi.sph.guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, container_table,
+                            exclude_out_of_band_fluid, fluid_inside_walls, needs_attention, remove_escaped_fluid)
+from fsi.sph.integrators import make_integrator
+from fsi.memory import release_freed_memory
+from fsi.bodies.backends import DEFAULT_BACKEND, make_adapter
+from fsi.bodies.types import RigidBodyAdapter
+from fsi.bodies.coupling import BodyCoupling
+from fsi.sph.neighbors import CellList, GridStorage
+from fsi.sph.particles import ParticleState
+from fsi.build.preflight import check_case
+from fsi.sph.rates import FluidRates, Rates
+from fsi.sph.terms.mdbc import apply_mdbc
+from fsi.sph.terms.shepard import apply_shepard
+from fsi.sph.timestep import stable_time_step
 
 
 @dataclass
@@ -65,7 +65,7 @@ class Simulation:
 
     #: physical reordering by cell, for memory locality in the pair loops
     reorder_every_steps = 20
-    #: cells per kernel support in the step's grid (fsi.neighbors), by dimension. Measured on
+    #: cells per kernel support in the step's grid (fsi.sph.neighbors), by dimension. Measured on
     #: the bench dam breaks: cells of h make the 3D pair loop 14 % faster; in 2D the extra
     #: rows cost more than the fewer candidates save
     cell_reach = {2: 1, 3: 2}
@@ -74,7 +74,7 @@ class Simulation:
                  check_inputs: bool = True):
         """adapter: a backend instance or name for the case's free bodies
         (default: the built-in one, when the case has bodies). check_inputs:
-        refuse, before any compute, a case that fsi.preflight finds wrong
+        refuse, before any compute, a case that fsi.build.preflight finds wrong
         (off only to demonstrate what such a case does when run)."""
         if check_inputs:
             check_case(case)
@@ -174,7 +174,7 @@ class Simulation:
 
     @property
     def leaked_fluid(self) -> int:
-        """Fluid particles that have been inside a tank's walls (fsi.guards.Container)."""
+        """Fluid particles that have been inside a tank's walls (fsi.sph.guards.Container)."""
         return len(self.leaked_identities)
 
     def _guard(self) -> None:
@@ -213,7 +213,7 @@ class Simulation:
 
     # -- checkpoints ---------------------------------------------------------
     def checkpoint_scalars(self) -> dict:
-        """Everything but the arrays that a restart needs (fsi.checkpoint)."""
+        """Everything but the arrays that a restart needs (fsi.run.checkpoint)."""
         return {"time_s": self.time_s, "step_count": self.step_count, "removed_fluid": self.removed_fluid,
                 "excluded_fluid": self.excluded_fluid, "initial_fluid": self.initial_fluid,
                 "last_dt": self.last_dt, "next_output_s": self.next_output_s,
@@ -221,7 +221,7 @@ class Simulation:
                 "integrator_steps": getattr(self.integrator, "steps_taken", None)}
 
     def pair_list_arrays(self) -> dict[str, np.ndarray]:
-        """What a checkpoint keeps of the pair list (fsi.pair_list): the
+        """What a checkpoint keeps of the pair list (fsi.sph.pair_list): the
         positions it was built from, where it holds rows of the state."""
         pairs = self.fluid_rates.pair_list
         if pairs is None or not pairs.built_for(self.state):

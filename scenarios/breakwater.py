@@ -17,13 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.boxes import whole_spacings
-from fsi.case import CaseBuilder
+from fsi.build.boxes import whole_spacings
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.geometry import polygon_prism, polygons_prism
-from fsi.measurements import SurfaceGauges, Tracers
-from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
-from fsi.waves import PistonRegularWaves
+from fsi.build.geometry import polygon_prism, polygons_prism
+from fsi.run.measurements import SurfaceGauges, Tracers
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.bodies.waves import PistonRegularWaves
 
 
 @dataclass(frozen=True)

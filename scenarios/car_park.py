@@ -32,12 +32,12 @@ from importlib.resources import files
 
 import numpy as np
 
-from fsi.boxes import whole_spacings
-from fsi.case import CaseBuilder
+from fsi.build.boxes import whole_spacings
+from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters, dam_break_sound_speed
-from fsi.geometry import polygon_prism
-from fsi.measurements import BodyGaps, SurfaceGauges
-from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.build.geometry import polygon_prism
+from fsi.run.measurements import BodyGaps, SurfaceGauges
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
 
 #: the car's side profile, (x / length, z / height) counter-clockwise
 PROFILE = ((0.0, 0.05), (0.04, 0.0), (0.96, 0.0), (1.0, 0.05), (1.0, 0.5), (0.8, 0.56),
@@ -63,7 +63,7 @@ class CarParkConfig:
     density_diffusion: str = "none"            # or "fourtakas", "molteni" (delta-SPH)
     filled_cars: bool = True                   # boundary particles through the whole car: no void for
                                                # fluid that a fast impact pushes through the DBC layers
-    parked_until_wet: bool = True              # cars cost nothing until the water reaches them (fsi.coupling)
+    parked_until_wet: bool = True              # cars cost nothing until the water reaches them (fsi.bodies.coupling)
 
 
 def car_mesh(config: CarParkConfig, rear_x_m: float, dp: float):

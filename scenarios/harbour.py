@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.boxes import whole_spacings
-from fsi.case import CaseBuilder
+from fsi.build.boxes import whole_spacings
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.measurements import PressureProbes, StructureLoad, SurfaceGauges
-from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
-from fsi.waves import GoringSolitaryWave
+from fsi.run.measurements import PressureProbes, StructureLoad, SurfaceGauges
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.bodies.waves import GoringSolitaryWave
 
 
 @dataclass(frozen=True)

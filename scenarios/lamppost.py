@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from fsi.boxes import whole_spacings
-from fsi.case import CaseBuilder
+from fsi.build.boxes import whole_spacings
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters, dam_break_sound_speed
-from fsi.measurements import StructureLoad, SurfaceGauges
-from fsi.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.measurements import StructureLoad, SurfaceGauges
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The impulsive added mass of a box under water (fsi.potential_flow) and
+"""The impulsive added mass of a box under water (fsi.validation.potential_flow) and
 the energy bound it puts on a light box's rise: against the potential-flow
 added mass of a square, the squeeze flow under a plate near the floor, and
 the bound's own energy balance. And the energy checks that the validation
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fsi.config import ConfigError
-from fsi.potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, submerged_heave_added_mass_kg
+from fsi.validation.potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, submerged_heave_added_mass_kg
 
 RHO, G = 1000.0, 9.81
 

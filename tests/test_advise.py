@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from fsi.advise import Advice, advise, describe, parse_target, runs_from_study
+from fsi.workflows.advise import Advice, advise, describe, parse_target, runs_from_study
 from fsi.config import ConfigError
-from fsi.io import write_rows_csv
+from fsi.run.io import write_rows_csv
 
 
 def _study(tmp_path, rows):

@@ -5,13 +5,14 @@ pressure and continuity terms as the solver."""
 import numpy as np
 import pytest
 
-from fsi.bench import BENCH_CASES, SUMMARY_SIZE, best_of_repeats, build_bench_case, cost_flatness, summary
-from fsi.bench.floor import floor_pass, fluid_pairs
+from fsi.workflows.bench import (BENCH_CASES, SUMMARY_SIZE, best_of_repeats, build_bench_case, cost_flatness,
+                                 summary)
+from fsi.workflows.bench.floor import floor_pass, fluid_pairs
 from fsi.config import KernelName
-from fsi.neighbors import brute_force_neighbour_lists, neighbour_lists
-from fsi.particles import SINGLE_ROUNDOFF
+from fsi.sph.neighbors import brute_force_neighbour_lists, neighbour_lists
+from fsi.sph.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
-from fsi.terms.eos import pressure as eos_pressure
+from fsi.sph.terms.eos import pressure as eos_pressure
 
 
 def test_bench_cases_have_the_quoted_sizes_and_schemes():
@@ -53,7 +54,7 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     floor_pass(state.position, state.velocity, state.density, tait(state.density), state.mass, cells.cell_start,
                cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     fluid = state.fluid
-    # the solver stores density rates in single precision (fsi.rates.Rates)
+    # the solver stores density rates in single precision (fsi.sph.rates.Rates)
     scale = np.abs(density_rate[fluid]).max()
     np.testing.assert_allclose(rates.density_rate[fluid], density_rate[fluid], rtol=1e-5, atol=1e-6 * scale)
     # the solver adds viscosity for approaching pairs; compare where it cannot act: the pressure part alone
@@ -62,7 +63,7 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
     floor_pass(state.position, state.velocity, state.density, tait(state.density), state.mass, cells.cell_start,
                cells.order, cells.cell_of, cells.shape, cells.reach, c.h, c.alpha_d, c.kernel_id, acceleration, density_rate)
     # The solver takes each pair once and adds the later particle's half into its single-precision
-    # row (fsi.rates): a rounding per neighbour at most, at the scale of the largest acceleration
+    # row (fsi.sph.rates): a rounding per neighbour at most, at the scale of the largest acceleration
     neighbours = max(len(found) for found in neighbour_lists(state.position, c.support))
     np.testing.assert_allclose(acceleration[fluid] + case.parameters.gravity_m_s2, rates.acceleration[fluid],
                                rtol=1e-9, atol=(neighbours + 1) * SINGLE_ROUNDOFF * np.abs(acceleration).max())
@@ -107,7 +108,7 @@ def test_the_benchs_pair_count_is_the_pairs_within_the_support_with_fluid_in_the
 
 
 def test_a_failed_measuring_process_is_reported_with_its_own_error():
-    from fsi.bench import _measure_in_subprocess
+    from fsi.workflows.bench import _measure_in_subprocess
     with pytest.raises(RuntimeError, match=r"(?s)dambreak2d huge on 1 thread.*KeyError: 'huge'"):
         _measure_in_subprocess("dambreak2d", "huge", 1, 1)
 

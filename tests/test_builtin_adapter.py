@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from fsi.adapters.builtin import BuiltinAdapter
-from fsi.bodies import BodyState, DegreesOfFreedom, MassProperties, RigidBodyAdapter, RigidBodySpec, Wrench
+from fsi.bodies.types import (BodyState, DegreesOfFreedom, MassProperties, RigidBodyAdapter, RigidBodySpec, Wrench)
 from fsi.config import ConfigError
-from fsi.rotation import angle_between, to_matrix
+from fsi.bodies.rotation import angle_between, to_matrix
 
 BOX_MOMENTS = np.diag([1.0, 2.0, 3.0])      # kg m^2: distinct, so axis 1 is the intermediate one
 

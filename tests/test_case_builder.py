@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters
-from fsi.particles import SINGLE_ROUNDOFF, ParticleKind
-from fsi.terms.eos import pressure
+from fsi.sph.particles import SINGLE_ROUNDOFF, ParticleKind
+from fsi.sph.terms.eos import pressure
 
 
 @pytest.mark.parametrize("dim, expected_layers", [(2, 3), (3, 4)])

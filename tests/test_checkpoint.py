@@ -11,11 +11,11 @@ import h5py
 import numpy as np
 import pytest
 
-from fsi import checkpoint
-from fsi.case import CaseBuilder
+from fsi.run import checkpoint
+from fsi.build.case import CaseBuilder
 from fsi.cli import main
 from fsi.config import ConfigError, SPHParameters
-from fsi.geometry import box_prism
+from fsi.build.geometry import box_prism
 from fsi.system import Simulation
 
 STATE_FIELDS = ("position", "velocity", "density", "velocity_previous", "density_previous")

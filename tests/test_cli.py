@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fsi.cli import main
-from fsi.io import open_run
+from fsi.run.io import open_run
 
 A = 0.05715
 

@@ -3,11 +3,11 @@ and the continuity equation tracks the SPH density summation."""
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import DomainBounds, IntegratorName, SPHParameters
-from fsi.kernels import kernel_values
-from fsi.neighbors import neighbour_lists
-from fsi.particles import SINGLE_ROUNDOFF
+from fsi.sph.kernels import kernel_values
+from fsi.sph.neighbors import neighbour_lists
+from fsi.sph.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
 
 

@@ -3,14 +3,14 @@ drift, buoyancy, momentum exchange, plane-keeping in 2D."""
 import numpy as np
 import pytest
 
-from fsi.bodies import DegreesOfFreedom
-from fsi.case import CaseBuilder
+from fsi.bodies.types import DegreesOfFreedom
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.coupling import fluid_wrenches
-from fsi.geometry import box_mesh, box_prism, cylinder_prism
-from fsi.motion import SteadyRotation
-from fsi.particles import ParticleKind, ParticleState
-from fsi.rotation import from_rotation_vector, to_matrix
+from fsi.bodies.coupling import fluid_wrenches
+from fsi.build.geometry import box_mesh, box_prism, cylinder_prism
+from fsi.bodies.motion import SteadyRotation
+from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.bodies.rotation import from_rotation_vector, to_matrix
 from fsi.system import Simulation
 
 LOCKED = DegreesOfFreedom((False,) * 3, (False,) * 3)
@@ -55,8 +55,8 @@ def test_prescribed_rotation_moves_particles_rigidly_and_exactly():
 def test_placing_a_turned_body_turns_its_ghost_offsets_with_it():
     """mDBC ghost offsets are wall-normal vectors fixed in the body: a turn of
     the body since its last placement turns them by the same rotation."""
-    from fsi.bodies import BodyState
-    from fsi.coupling import place_rigid_group
+    from fsi.bodies.types import BodyState
+    from fsi.bodies.coupling import place_rigid_group
     position = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
     state = ParticleState.from_arrays(position, np.zeros((2, 3)), 1000.0, 1.0, ParticleKind.BODY_BOUNDARY,
                                       group=0, reference_positions=True, ghost_offset=[[0.1, 0, 0], [0, 0, -0.2]])
@@ -141,7 +141,7 @@ def test_body_held_through_the_surface_feels_the_water_it_displaces(bottom):
     """A box held at a draft, as a floating one rides, feels rho g B draft.
     Its bottom misses the fluid lattice's lines, so the fitted layers under it
     hold a quarter layer too many or too few; with every fluid particle at
-    rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.geometry.water_shares_2d)."""
+    rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.build.geometry.water_shares_2d)."""
     width, height, level = 0.1, 0.1, 0.4
     lift = _lift_on_held_box(width, height, (0.2, bottom + 0.5 * height))
     assert lift == pytest.approx(1000.0 * 9.81 * width * (level - bottom), rel=0.02)

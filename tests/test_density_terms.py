@@ -2,14 +2,14 @@
 import numpy as np
 import pytest
 
-from fsi.boxes import lattice
-from fsi.case import CaseBuilder
-from fsi.kernels import kernel_values
-from fsi.particles import SINGLE_ROUNDOFF
+from fsi.build.boxes import lattice
+from fsi.build.case import CaseBuilder
+from fsi.sph.kernels import kernel_values
+from fsi.sph.particles import SINGLE_ROUNDOFF
 from fsi.config import SPHParameters
-from fsi.neighbors import CellList
-from fsi.rates import FluidRates
-from fsi.terms.shepard import apply_shepard
+from fsi.sph.neighbors import CellList
+from fsi.sph.rates import FluidRates
+from fsi.sph.terms.shepard import apply_shepard
 
 
 def still_tank(**changes):

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from fsi.backends import available_backends, make_adapter
-from fsi.bodies import BodyState, RigidBodySpec, Wrench
-from fsi.geometry import mass_properties
-from fsi.rotation import angle_between
+from fsi.bodies.backends import available_backends, make_adapter
+from fsi.bodies.types import BodyState, RigidBodySpec, Wrench
+from fsi.build.geometry import mass_properties
+from fsi.bodies.rotation import angle_between
 
 BACKENDS = [pytest.param(name, marks=pytest.mark.skipif(name not in available_backends(), reason=f"{name} not installed"))
             for name in ("builtin", "pybullet")]
@@ -138,8 +138,8 @@ def test_state_round_trips_with_its_quaternion_convention(backend):
     """set_state then state gives back (w, x, y, z), body to world, even for a
     body whose principal axes are not the world's (PyBullet stores the
     principal frame)."""
-    from fsi.bodies import RigidBodyAdapter
-    from fsi.rotation import from_rotation_vector
+    from fsi.bodies.types import RigidBodyAdapter
+    from fsi.bodies.rotation import from_rotation_vector
     adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
     assert isinstance(adapter, RigidBodyAdapter)
     mesh = trimesh.creation.box(extents=(0.4, 0.2, 0.1))
@@ -239,7 +239,7 @@ def test_builtin_says_it_fills_the_hollow_of_a_concave_piece():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_state_read_follows_every_change_of_the_body(backend):
-    """A backend may keep the state it read (fsi.coupling reads it several
+    """A backend may keep the state it read (fsi.bodies.coupling reads it several
     times a step), but never past a set_state, a wrench or a step."""
     adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
     adapter.add_body(box_body("box", (0.2, 0.2, 0.2), (0.0, 0.0, 1.0), mass=2.0))

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from fsi import ensemble
+from fsi.workflows import ensemble
 from fsi.cli import main
 from fsi.config import ConfigError
 from fsi.scenarios.car_park import CarParkConfig

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fsi.config import SPHParameters
-from fsi.terms.eos import density_from_pressure, pressure, sound_speed, tait_pressure
+from fsi.sph.terms.eos import density_from_pressure, pressure, sound_speed, tait_pressure
 
 
 def test_round_trip_and_b():

@@ -32,7 +32,7 @@ def listed_names(tmp_path_factory) -> list[str]:
 
 def _names():
     """The names, read at collection from the same listing the CLI prints."""
-    from fsi.scene import scenario_entries
+    from fsi.run.scene import scenario_entries
     from fsi.validation import CASES
     return [*scenario_entries(), *CASES]
 

@@ -7,11 +7,11 @@ import pytest
 import shapely
 import trimesh
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters
-from fsi.particles import ParticleKind
-from fsi.geometry import (box_mesh, box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties, overlapping,
-                          section_polygon, solid_particles)
+from fsi.sph.particles import ParticleKind
+from fsi.build.geometry import (box_mesh, box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties,
+                                overlapping, section_polygon, solid_particles)
 
 
 def test_box_mass_properties():

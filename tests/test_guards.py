@@ -4,10 +4,10 @@ import h5py
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import DomainBounds, GuardLimits, RunControl, SPHParameters
-from fsi.guards import SimulationBlowUp
-from fsi.io import RunWriter
+from fsi.sph.guards import SimulationBlowUp
+from fsi.run.io import RunWriter
 from fsi.system import Simulation
 
 
@@ -30,7 +30,7 @@ def run_until_stopped(simulation, end=1.0):
 
 def test_too_slow_sound_speed_is_reported_as_density_out_of_band():
     # c0 = 3 m/s against a flow of ~2.5 m/s: the fluid compresses far beyond 1 %
-    # check_inputs=False: fsi.preflight refuses this case up front; here the
+    # check_inputs=False: fsi.build.preflight refuses this case up front; here the
     # runtime guard that catches it in a case built around the checks is tested
     simulation = Simulation(column_case(sound_speed_m_s=3.0), check_inputs=False)
     error = run_until_stopped(simulation)
@@ -92,8 +92,8 @@ def test_the_fused_scan_counts_what_the_detailed_checks_find(dim):
     """needs_attention's one pass must see every leak, escape, band exit and
     non-finite value that the detailed checks behind it would act on."""
     from fsi.config import DomainBounds
-    from fsi.guards import Container, _scan, container_table
-    from fsi.particles import ParticleState
+    from fsi.sph.guards import Container, _scan, container_table
+    from fsi.sph.particles import ParticleState
 
     rng = np.random.default_rng(7)
     n = 4000

@@ -1,4 +1,4 @@
-"""Heave periods: the linear potential-flow tank modes (fsi.potential_flow)
+"""Heave periods: the linear potential-flow tank modes (fsi.validation.potential_flow)
 that the floating-body cases take their reference period from, and the
 crests and troughs that a run's period is measured by."""
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fsi.config import ConfigError
-from fsi.potential_flow import FloatingBox, Tank, sloshing_periods_s, tank_modes
+from fsi.validation.potential_flow import FloatingBox, Tank, sloshing_periods_s, tank_modes
 from fsi.validation.common import swing_period, swing_turns
 
 RHO, G = 1000.0, 9.81

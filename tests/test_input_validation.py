@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.cli import main
 from fsi.config import ConfigError, DomainBounds, GuardLimits, RunControl, SPHParameters
-from fsi.geometry import box_prism, load_mesh, mass_properties
-from fsi.preflight import check_case, check_memory
+from fsi.build.geometry import box_prism, load_mesh, mass_properties
+from fsi.build.preflight import check_case, check_memory
 from fsi.system import Simulation
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from fsi.config import SPHParameters
-from fsi.integrators import SymplecticIntegrator, VerletIntegrator
-from fsi.particles import ParticleKind, ParticleState
-from fsi.rates import Rates
+from fsi.sph.integrators import SymplecticIntegrator, VerletIntegrator
+from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.sph.rates import Rates
 
 OMEGA = 2.0 * math.pi
 RELAX = 3.0

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from fsi.boxes import lattice
+from fsi.build.boxes import lattice
 from fsi.config import KernelName
-from fsi.kernels import kernel_gradients, kernel_values
+from fsi.sph.kernels import kernel_gradients, kernel_values
 
 KERNELS = [KernelName.CUBIC_SPLINE, KernelName.WENDLAND_C2]
 

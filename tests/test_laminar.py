@@ -2,10 +2,10 @@
 import numpy as np
 
 from fsi.config import SPHParameters
-from fsi.kernels import KERNEL_IDS, gradient_factor, normalisation
-from fsi.neighbors import CellList
-from fsi.particles import SINGLE_ROUNDOFF, ParticleKind, ParticleState
-from fsi.rates import FluidRates
+from fsi.sph.kernels import KERNEL_IDS, gradient_factor, normalisation
+from fsi.sph.neighbors import CellList
+from fsi.sph.particles import SINGLE_ROUNDOFF, ParticleKind, ParticleState
+from fsi.sph.rates import FluidRates
 
 
 def pair_accelerations(nu):

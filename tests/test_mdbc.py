@@ -2,17 +2,17 @@
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from dataclasses import replace
 
 from fsi.config import ConfigError, SPHParameters
-from fsi.geometry import box_prism
-from fsi.neighbors import CellList
-from fsi.particles import ParticleKind, ParticleState
-from fsi.rates import FluidRates
+from fsi.build.geometry import box_prism
+from fsi.sph.neighbors import CellList
+from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.sph.rates import FluidRates
 from fsi.system import Simulation
-from fsi.terms.eos import density_from_pressure, pressure
-from fsi.terms.mdbc import apply_mdbc
+from fsi.sph.terms.eos import density_from_pressure, pressure
+from fsi.sph.terms.mdbc import apply_mdbc
 
 
 def test_ghost_nodes_mirror_through_the_wall_surface():

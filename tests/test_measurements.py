@@ -3,11 +3,11 @@ a structure, tracers that follow their particle, gaps between bodies."""
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import RunControl, SPHParameters
-from fsi.geometry import box_prism
-from fsi.measurements import BodyGaps, StructureLoad, SurfaceGauges, Tracers
-from fsi.neighbors import CellList
+from fsi.build.geometry import box_prism
+from fsi.run.measurements import BodyGaps, StructureLoad, SurfaceGauges, Tracers
+from fsi.sph.neighbors import CellList
 from fsi.system import Simulation
 
 RHO, G = 1000.0, 9.81

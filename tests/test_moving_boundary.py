@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.motion import ConstantVelocityAfter, TabulatedTranslation
-from fsi.particles import ParticleKind
+from fsi.bodies.motion import ConstantVelocityAfter, TabulatedTranslation
+from fsi.sph.particles import ParticleKind
 from fsi.system import Simulation
 
 

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from fsi.neighbors import (CellList, GridStorage, brute_force_neighbour_lists, clipped_row_range, neighbour_lists,
-                           offset_in_cell, row_range)
+from fsi.sph.neighbors import (CellList, GridStorage, brute_force_neighbour_lists, clipped_row_range,
+                               neighbour_lists, offset_in_cell, row_range)
 
 
 @pytest.mark.parametrize("reach", [1, 2, 3])
@@ -118,9 +118,9 @@ def test_a_grid_rebuilt_into_kept_arrays_equals_a_fresh_one_and_allocates_only_t
 def test_the_step_grid_of_either_cell_size_gives_the_same_rates():
     """Cells of 2h or of h (Simulation.cell_reach) change which candidates are
     checked, not the sums."""
-    from fsi.case import CaseBuilder
+    from fsi.build.case import CaseBuilder
     from fsi.config import SPHParameters
-    from fsi.rates import FluidRates
+    from fsi.sph.rates import FluidRates
 
     p = SPHParameters(dim=3, particle_spacing_m=0.02, sound_speed_m_s=20.0)
     case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.2, 0.1, 0.2)).add_tank((0, 0, 0), (0.3, 0.1, 0.24)).build("box")

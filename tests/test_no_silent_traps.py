@@ -8,7 +8,7 @@ import pytest
 
 from fsi.cli import main
 from fsi.config import RunControl
-from fsi.guards import GuardLimits
+from fsi.sph.guards import GuardLimits
 from fsi.system import RunSummary
 from fsi.validation import get_case
 

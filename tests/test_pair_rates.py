@@ -1,31 +1,31 @@
-"""The fused pair loop (fsi.rates) takes each pair once and gives both
+"""The fused pair loop (fsi.sph.rates) takes each pair once and gives both
 particles their share. It must give what each particle's own sum over its
 neighbours gives, the equations as written (seed Eqs. 5-7 and 9, Monaghan's
 tensile term, Lo & Shao's laminar viscosity, Fourtakas's diffusion, DBC
 contact of a body with the walls), whether the particles are one work chunk
 or several, whose crossing pairs are taken in a second pass, and whether
 the pairs come from a scan of the cells or from a pair list with a skin
-(fsi.pair_list), which must never miss a pair."""
+(fsi.sph.pair_list), which must never miss a pair."""
 import math
 
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import DensityDiffusion, SPHParameters
-from fsi.geometry import box_mesh, box_prism
-from fsi.kernels import kernel_and_gradient
-from fsi.neighbors import CellList, brute_force_neighbour_lists
-from fsi.pair_list import PairList
-from fsi.particles import SINGLE_ROUNDOFF, ParticleKind
-from fsi.rates import PAIR_LIST_SKIN, FluidRates
-from fsi.terms import diffusion
-from fsi.terms.eos import pressure as eos_pressure, sound_speed
-from fsi.terms.laminar import laminar_factor
-from fsi.terms.momentum import pressure_coefficient
-from fsi.terms.tensile import artificial_pressure, tensile_term
-from fsi.terms.viscosity import monaghan_pi, mu
-from fsi.terms.xsph import xsph_weight
+from fsi.build.geometry import box_mesh, box_prism
+from fsi.sph.kernels import kernel_and_gradient
+from fsi.sph.neighbors import CellList, brute_force_neighbour_lists
+from fsi.sph.pair_list import PairList
+from fsi.sph.particles import SINGLE_ROUNDOFF, ParticleKind
+from fsi.sph.rates import PAIR_LIST_SKIN, FluidRates
+from fsi.sph.terms import diffusion
+from fsi.sph.terms.eos import pressure as eos_pressure, sound_speed
+from fsi.sph.terms.laminar import laminar_factor
+from fsi.sph.terms.momentum import pressure_coefficient
+from fsi.sph.terms.tensile import artificial_pressure, tensile_term
+from fsi.sph.terms.viscosity import monaghan_pi, mu
+from fsi.sph.terms.xsph import xsph_weight
 
 FLUID, BODY, FIXED = int(ParticleKind.FLUID), int(ParticleKind.BODY_BOUNDARY), int(ParticleKind.FIXED_BOUNDARY)
 
@@ -122,7 +122,7 @@ def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_
 
 
 def test_the_threads_runs_hold_equal_work_a_wet_wall_particle_half_a_fluid_one_a_dry_one_none():
-    from fsi.rates import work_balanced_bounds
+    from fsi.sph.rates import work_balanced_bounds
     fluid, wall = int(ParticleKind.FLUID), int(ParticleKind.FIXED_BOUNDARY)
     kind = np.array([fluid, wall, wall, wall, wall, fluid, fluid, wall], dtype=np.int8)
     cell_of = np.arange(8, dtype=np.int32)                  # a cell each
@@ -134,7 +134,7 @@ def test_the_threads_runs_hold_equal_work_a_wet_wall_particle_half_a_fluid_one_a
 
 
 def test_pairs_crossing_between_long_runs_go_in_one_parallel_pass_that_writes_disjoint_rows():
-    from fsi.bench import BENCH_CASES, build_bench_case
+    from fsi.workflows.bench import BENCH_CASES, build_bench_case
     case = build_bench_case(BENCH_CASES["dambreak2d"], "small")
     p, state = case.parameters, case.state
     state.velocity[:] = np.random.default_rng(3).normal(0.0, 0.1, state.velocity.shape) * state.fluid[:, None]

@@ -2,10 +2,10 @@
 whatever indexes rows (the coupling's body members) notices."""
 import numpy as np
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.geometry import box_prism
-from fsi.particles import FIELD_DTYPES, ParticleKind, ParticleState
+from fsi.build.geometry import box_prism
+from fsi.sph.particles import FIELD_DTYPES, ParticleKind, ParticleState
 from fsi.system import Simulation
 
 

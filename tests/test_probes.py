@@ -1,9 +1,9 @@
 """A pressure probe interpolates the particle pressures (Shepard-normalised SPH)."""
 import numpy as np
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
-from fsi.probes import pressure_at
+from fsi.run.probes import pressure_at
 from fsi.system import Simulation
 
 

@@ -1,4 +1,4 @@
-"""Fickian particle shifting (fsi.terms.shifting, Lind et al. 2012): it moves
+"""Fickian particle shifting (fsi.sph.terms.shifting, Lind et al. 2012): it moves
 particles from where they crowd to where they are sparse, leaves a regular
 lattice, still water and the free surface alone, and reaches the position
 update of both integrators."""
@@ -7,15 +7,15 @@ import argparse
 import numpy as np
 import pytest
 
-from fsi.boxes import lattice
+from fsi.build.boxes import lattice
 from fsi.cli import _add_scheme_arguments, _scheme_options
 from fsi.config import ConfigError, SPHParameters
-from fsi.kernels import kernel_values
-from fsi.integrators import SymplecticIntegrator, VerletIntegrator
-from fsi.neighbors import CellList
-from fsi.particles import ParticleKind, ParticleState
-from fsi.rates import FluidRates, Rates
-from fsi.terms.shifting import FREE_SURFACE_DIVERGENCE
+from fsi.sph.kernels import kernel_values
+from fsi.sph.integrators import SymplecticIntegrator, VerletIntegrator
+from fsi.sph.neighbors import CellList
+from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.sph.rates import FluidRates, Rates
+from fsi.sph.terms.shifting import FREE_SURFACE_DIVERGENCE
 from fsi.validation import get_case
 
 DP = 0.01

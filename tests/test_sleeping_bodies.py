@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from fsi.bodies import BodyState, MassProperties, RigidBodySpec
-from fsi.case import CaseBuilder
+from fsi.bodies.types import BodyState, MassProperties, RigidBodySpec
+from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, RunControl, SPHParameters, dam_break_sound_speed
-from fsi.geometry import box_prism
-from fsi.particles import ParticleKind
+from fsi.build.geometry import box_prism
+from fsi.sph.particles import ParticleKind
 from fsi.system import Simulation
 
 DP = 0.02
@@ -98,8 +98,8 @@ def test_the_built_in_backend_neither_moves_nor_tests_a_held_body():
 
 def test_pybullet_holds_an_asleep_body_static_and_releases_it():
     pytest.importorskip("pybullet")
-    from fsi.backends import make_adapter
-    from fsi.geometry import mass_properties
+    from fsi.bodies.backends import make_adapter
+    from fsi.build.geometry import mass_properties
 
     adapter = make_adapter("pybullet", gravity_m_s2=(0.0, 0.0, -9.81))
     mesh = box_prism(0.1, 0.1, (0.0, 0.0, 1.0))
@@ -123,7 +123,7 @@ class _BackendWithoutHolding:
     name = "plain"
 
     def __init__(self):
-        from fsi.backends import make_adapter
+        from fsi.bodies.backends import make_adapter
         self._inner = make_adapter("builtin", gravity_m_s2=(0.0, 0.0, -9.81))
 
     body_count = property(lambda self: self._inner.body_count)

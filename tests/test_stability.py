@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from fsi.case import CaseBuilder
+from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, GuardLimits, RunControl, SPHParameters, dam_break_sound_speed
-from fsi.guards import SimulationBlowUp
+from fsi.sph.guards import SimulationBlowUp
 from fsi.system import Simulation
 
 COLUMN_M = 0.3
@@ -134,7 +134,7 @@ def test_a_body_lighter_than_the_resolution_can_float_is_warned_about():
     The preflight names that before the run."""
     import warnings
 
-    from fsi.preflight import ResolutionWarning, check_case
+    from fsi.build.preflight import ResolutionWarning, check_case
     from fsi.validation.floating_box2d import FloatingBox2D, FloatingBox2DConfig
 
     light = FloatingBox2D(FloatingBox2DConfig(box_density_kg_m3=20.0))

@@ -6,7 +6,7 @@ import pytest
 
 from fsi.cli import main
 from fsi.config import ConfigError
-from fsi.study import StudyPoint, pareto_front, plan
+from fsi.workflows.study import StudyPoint, pareto_front, plan
 
 
 def test_the_pareto_front_keeps_only_runs_that_nothing_beats_on_both_cost_and_error():

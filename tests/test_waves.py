@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fsi.config import ConfigError
-from fsi.waves import GoringSolitaryWave, PistonRegularWaves, piston_height_to_stroke, wave_number
+from fsi.bodies.waves import GoringSolitaryWave, PistonRegularWaves, piston_height_to_stroke, wave_number
 
 G = 9.81
 

@@ -1,16 +1,16 @@
 """Validation cases, each comparing a run with experimental data."""
 from __future__ import annotations
 
-from ..config import ConfigError
-from .common import ValidationCase, ValidationResult
-from .adapter_swap import AdapterSwap
-from .cylinder_entry import CylinderEntry
-from .dambreak2d import DamBreak2D
-from .dambreak3d import DamBreak3D
-from .floating_box2d import FloatingBox2D
-from .hydrostatic import Hydrostatic, HydrostaticConfig
-from .lobovsky2d import Lobovsky2D
-from .qiu2017 import BlockSinking, BuoyantBlockRising
+from fsi.config import ConfigError
+from fsi.validation.common import ValidationCase, ValidationResult
+from fsi.validation.adapter_swap import AdapterSwap
+from fsi.validation.cylinder_entry import CylinderEntry
+from fsi.validation.dambreak2d import DamBreak2D
+from fsi.validation.dambreak3d import DamBreak3D
+from fsi.validation.floating_box2d import FloatingBox2D
+from fsi.validation.hydrostatic import Hydrostatic, HydrostaticConfig
+from fsi.validation.lobovsky2d import Lobovsky2D
+from fsi.validation.qiu2017 import BlockSinking, BuoyantBlockRising
 
 __all__ = ["CASES", "DamBreak2D", "DamBreak3D", "FloatingBox2D", "Hydrostatic", "HydrostaticConfig", "Lobovsky2D",
            "ValidationCase", "ValidationResult", "get_case"]

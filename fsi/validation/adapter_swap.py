@@ -25,14 +25,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bodies import DegreesOfFreedom
-from ..case import Case, CaseBuilder
-from ..config import RunControl, dam_break_sound_speed
-from ..geometry import box_prism
-from ..rotation import angle_between
-from ..system import Simulation
-from .common import Recorder, ValidationCase, ValidationResult, case_parameters
-from .floating_box2d import FloatingBox2D, FloatingBox2DConfig
+from fsi.bodies.types import DegreesOfFreedom
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import RunControl, dam_break_sound_speed
+from fsi.build.geometry import box_prism
+from fsi.bodies.rotation import angle_between
+from fsi.system import Simulation
+from fsi.validation.common import Recorder, ValidationCase, ValidationResult, case_parameters
+from fsi.validation.floating_box2d import FloatingBox2D, FloatingBox2DConfig
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case
-from ..checkpoint import Checkpointer, restore
-from ..config import RunControl, SPHParameters
-from ..system import RunSummary, Simulation
+from fsi.build.case import Case
+from fsi.run.checkpoint import Checkpointer, restore
+from fsi.config import RunControl, SPHParameters
+from fsi.system import RunSummary, Simulation
 
 
 def case_parameters(scheme: dict, **case_values) -> SPHParameters:

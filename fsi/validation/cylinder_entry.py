@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..geometry import cylinder_prism
-from ..system import RunSummary
-from .common import Recorder, ValidationCase, ValidationResult, case_parameters, reference_table
+from fsi.build.case import Case, CaseBuilder
+from fsi.build.geometry import cylinder_prism
+from fsi.system import RunSummary
+from fsi.validation.common import Recorder, ValidationCase, ValidationResult, case_parameters, reference_table
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..config import dam_break_sound_speed
-from .common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import dam_break_sound_speed
+from fsi.validation.common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ class DamBreak2D(ValidationCase):
     @staticmethod
     def _column(case: Case) -> tuple[float, float]:
         """(width a, height) [m] of the column as filled: at a dp that does
-        not divide a, the particles that fit (fsi.case), and the curves are
+        not divide a, the particles that fit (fsi.build.case), and the curves are
         scaled by what the run holds."""
         width, _, height = case.fluid_blocks[0].extent_m()
         return float(width), float(height)

@@ -6,7 +6,7 @@ regression check of the 3D path as well as a throughput case.
 
 front_error as in dambreak2d: mean |Z_sim - Z_exp| / Z_exp, Z = x_front / a.
 Passed when front_error <= 0.15 (coarse 3D), no fluid was ever found inside
-the channel's walls (`leaked`, fsi.guards) and none left the domain
+the channel's walls (`leaked`, fsi.sph.guards) and none left the domain
 (`removed_fluid`).
 
 The scene is an extrusion across the channel, so it also runs as its 2D
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..config import dam_break_sound_speed
-from .common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import dam_break_sound_speed
+from fsi.validation.common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ class DamBreak3D(ValidationCase):
 
     def _front(self, case, recorder):
         """Z = x / a against T = t sqrt(2g/a), a the column's width as filled
-        (at a dp that does not divide it, the particles that fit, fsi.boxes)."""
+        (at a dp that does not divide it, the particles that fit, fsi.build.boxes)."""
         a = float(case.fluid_blocks[0].extent_m()[0])
         _, front = reference_table("martin_moyce_1952_ocellaris_front_n2_2.csv")
         t = recorder.column("time_s") * math.sqrt(2 * self.config.gravity_m_s2 / a)

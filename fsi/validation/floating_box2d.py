@@ -9,13 +9,13 @@ draft_error       = |draft_sim - (rho_body / rho_water) H| / ((rho_body / rho_wa
                     draft_sim = mean water level - mean box bottom over the last
                     `judge_window_s`; the water level is read halfway between
                     the box and each side wall, the mean of five wave gauges a
-                    spacing apart (fsi.measurements.SurfaceGauges: where the
+                    spacing apart (fsi.run.measurements.SurfaceGauges: where the
                     fluid's kernel fraction falls to one half). The highest
                     particle + dp/2 read 0.75 mm (0.075 dp) high once the
                     surface particles had stirred.
 heave_period_s    = mean spacing of successive downward crossings of the mean
                     position, against the linear potential-flow period of the
-                    box in this tank (fsi.potential_flow): the tank's water
+                    box in this tank (fsi.validation.potential_flow): the tank's water
                     moves with the box, and a release excites two modes about
                     equally (0.956 s and 0.674 s at the defaults); the
                     reference is the one excited most. Reported, not judged.
@@ -28,13 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bodies import DegreesOfFreedom
-from ..case import Case, CaseBuilder
-from ..geometry import box_prism
-from ..measurements import SurfaceGauges
-from ..neighbors import CellList
-from ..potential_flow import FloatingBox, Tank, TankModes, tank_modes
-from .common import Recorder, ValidationCase, case_parameters
+from fsi.bodies.types import DegreesOfFreedom
+from fsi.build.case import Case, CaseBuilder
+from fsi.build.geometry import box_prism
+from fsi.run.measurements import SurfaceGauges
+from fsi.sph.neighbors import CellList
+from fsi.validation.potential_flow import FloatingBox, Tank, TankModes, tank_modes
+from fsi.validation.common import Recorder, ValidationCase, case_parameters
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..config import dam_break_sound_speed
-from ..terms.eos import pressure
-from .common import Recorder, ValidationCase, case_parameters
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import dam_break_sound_speed
+from fsi.sph.terms.eos import pressure
+from fsi.validation.common import Recorder, ValidationCase, case_parameters
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ class Hydrostatic(ValidationCase):
         p = case.parameters
         c = self.config
         # the water as filled: at a dp that does not divide the tank, the particles that fit
-        # (fsi.boxes), and the exact pressure is that of the water the run holds
+        # (fsi.build.boxes), and the exact pressure is that of the water the run holds
         width, _, depth = (float(size) for size in case.fluid_blocks[0].extent_m())
         rho_g_h = p.reference_density_kg_m3 * c.gravity_m_s2 * depth
 

@@ -6,7 +6,7 @@ peak_pressure = max p / (rho g H) at the sensor, peak_time = its
 t sqrt(g/H); judged against the experiment's band (2.5-97.5 % over the
 repeats) and its first impact near t* = 2.6. The water starts at rest with
 no gate (the experiment lifts a gate quickly). The pressure is read by
-`fsi.probes.pressure_at` at one smoothing length in front of the wall.
+`fsi.run.probes.pressure_at` at one smoothing length in front of the wall.
 
 Scheme defaults (each can be overridden): mDBC walls, because plain DBC
 lifts the dry-floor flow off the floor by more than dp and lets it arrive
@@ -14,7 +14,7 @@ too early; no artificial viscosity on fluid-wall pairs, because at dp = 5 mm
 alpha = 0.1 acts as a viscosity thousands of times water's and, with the
 fluid now touching the floor, delays the impact by about 0.4 in t*;
 Fourtakas density diffusion against the acoustic noise of the impact;
-free-slip mDBC walls (fsi.terms.mdbc), under which the fluid arriving at the
+free-slip mDBC walls (fsi.sph.terms.mdbc), under which the fluid arriving at the
 wall meets its resistance on the way in: with walls at rest the gauge rang
 at +-5 rho g H in the first contact.
 """
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..config import dam_break_sound_speed
-from ..probes import pressure_at
-from .common import Recorder, ValidationCase, case_parameters, reference_table
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import dam_break_sound_speed
+from fsi.run.probes import pressure_at
+from fsi.validation.common import Recorder, ValidationCase, case_parameters, reference_table
 
 REFERENCE_FILE = "lobovsky2014_H300_sensor2_percentiles.csv"
 
@@ -83,7 +83,7 @@ class Lobovsky2D(ValidationCase):
 
     def sensor_point(self, case: Case) -> np.ndarray:
         """On the far wall as built (at a dp that does not divide the tank,
-        its filled face, fsi.boxes), h into the fluid."""
+        its filled face, fsi.build.boxes), h into the fluid."""
         wall_x = case.containers[0].inner_upper_m[0]
         return np.array([[wall_x - case.parameters.smoothing_length_m, 0.0, self.config.sensor_height_m]])
 

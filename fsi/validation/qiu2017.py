@@ -10,7 +10,7 @@ scripts of the cases, and is completed here):
 - Rising block: a 3D wooden block 49 (x) x 48 (y) x 24 (z) mm, 800.52 kg/m^3,
   on the floor of a 150 x 140 mm tank with 52 mm of water (the public 3D
   script's figures). It is 3D, not a 2D section: with its impulsive
-  potential-flow added mass in this tank (fsi.potential_flow), the block
+  potential-flow added mass in this tank (fsi.validation.potential_flow), the block
   accelerates from rest at 0.46-0.91 m/s^2 with its bottom 2-14 mm off the
   floor, where the 2D prism gets 0.24-0.56 m/s^2. Neither reaches the
   experiment's 1.3-1.6 m/s^2 over t = 0.1-0.2 s: the experiment rises
@@ -38,14 +38,14 @@ over the run's second half. Water left on the top adds weight: a block
 carrying it floats lower and heaves slower. And it reports `heave_period_s`
 (reported only), the mean spacing of its crests and of its troughs, against
 the experiment's (0.365 s) and the linear potential-flow period of the block
-floating in this tank (fsi.potential_flow), so that an error in the clock
+floating in this tank (fsi.validation.potential_flow), so that an error in the clock
 reads apart from one in the level.
 
 Both the experiment and the run are checked against energy
 (`speed_over_energy_bound_experiment`, `_simulation`, reported only): while
 the block is under water, the buoyancy it has released can at most have
 become its own and the water's kinetic energy, the water's at least that of
-the impulsive added mass (fsi.potential_flow.rise_speed_bound_m_s). The
+the impulsive added mass (fsi.validation.potential_flow.rise_speed_bound_m_s). The
 figure is the least time that allows for a climb between two samples over
 the time the climb took; above 1, the motion had energy from elsewhere.
 """
@@ -57,12 +57,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import Case, CaseBuilder
-from ..config import dam_break_sound_speed
-from ..geometry import box_mesh, box_prism
-from ..potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, tank_modes
-from ..rotation import to_matrix
-from .common import Recorder, ValidationCase, case_parameters, reference_table, swing_period, swing_turns
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import dam_break_sound_speed
+from fsi.build.geometry import box_mesh, box_prism
+from fsi.validation.potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, tank_modes
+from fsi.bodies.rotation import to_matrix
+from fsi.validation.common import (Recorder, ValidationCase, case_parameters, reference_table, swing_period,
+                                   swing_turns)
 
 
 @dataclass(frozen=True)
@@ -216,7 +217,7 @@ class Qiu2017Block(ValidationCase):
                                         ("simulation", t, recorder.column("block_y_m"))):
                 metrics[f"speed_over_energy_bound_{who}"] = self.speed_over_energy_bound(times, heights, case)
             reference["speed_over_energy_bound_experiment"] = reference["speed_over_energy_bound_simulation"] = (
-                "reported only: <= 1 for any flow of this set-up (fsi.potential_flow.rise_speed_bound_m_s): "
+                "reported only: <= 1 for any flow of this set-up (fsi.validation.potential_flow.rise_speed_bound_m_s): "
                 "the least time the energy bound allows for the climb between two samples 0.02 s or more apart, "
                 "over the time taken")
             second_half = t >= 0.5 * t[-1]
@@ -244,7 +245,7 @@ class Qiu2017Block(ValidationCase):
         return tank_modes(tank, grid_spacing_m=spacing, box=block).heave_period_s()
 
     def _potential_flow_block(self, case: Case) -> FloatingBox:
-        """The block as fsi.potential_flow describes it, centred in its tank
+        """The block as fsi.validation.potential_flow describes it, centred in its tank
         (its x-z section in 2D)."""
         c = self.config
         return FloatingBox(length_m=c.block_width_m, height_m=c.block_height_m,
@@ -257,7 +258,7 @@ class Qiu2017Block(ValidationCase):
         largest ratio, over pairs of samples at least least_interval_s apart,
         of the least time in which the energy bound lets it climb from the
         one to the other, integral dy / U_max(y), to the time it took. The
-        bound (fsi.potential_flow.rise_speed_bound_m_s) is that of the block
+        bound (fsi.validation.potential_flow.rise_speed_bound_m_s) is that of the block
         level and centred in the set-up's tank, released at rest at y[0],
         while its top is under water. Above 1, the motion took energy that
         no flow of this set-up can give it."""

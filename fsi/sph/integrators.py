@@ -1,0 +1,148 @@
+"""Time integrators. They only advance the state from given rates: no physics
+here. Fluid particles are moved; every particle's density is advanced (DBC);
+boundary positions are set afterwards by their kinematics.
+
+Verlet (DualSPHysics; Monaghan 1989 form):
+    v^{n+1}   = v^{n-1} + 2 dt a^n
+    r^{n+1}   = r^n + dt (v^n + xsph^n + shift^n) + dt^2 / 2 a^n
+    rho^{n+1} = rho^{n-1} + 2 dt D^n
+  with a first-order Euler step (v^{n+1} = v^n + dt a^n, rho^{n+1} = rho^n + dt D^n)
+  every `verlet_euler_every_steps` steps and on the first step, which keeps the
+  two interleaved leapfrog sequences from drifting apart.
+
+Symplectic (position Verlet, drift-kick-drift, as DualSPHysics):
+    r^{n+1/2} = r^n + dt/2 (v^n + xsph^n + shift^n),  v^{n+1/2} = v^n + dt/2 a^n,  rho^{n+1/2} = rho^n + dt/2 D^n
+    (rates at n + 1/2)
+    v^{n+1}   = v^n + dt a^{n+1/2}
+    r^{n+1}   = r^n + dt ((v^{n+1} + v^n) / 2 + xsph^{n+1/2} + shift^{n+1/2})
+    rho^{n+1} = rho^n + dt D^{n+1/2}
+
+xsph is the XSPH correction (seed Eq. 9) and shift the particle-shifting
+velocity (fsi.sph.terms.shifting), an empty array when shifting is off.
+"""
+from __future__ import annotations
+
+from typing import Callable, Protocol
+
+import numpy as np
+from numba import njit, prange
+
+from fsi.config import IntegratorName, SPHParameters
+from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.sph.rates import Rates
+from fsi.sph.terms.boundary import boundary_density
+
+FLUID = int(ParticleKind.FLUID)
+
+# evaluate(state, time_s) -> Rates at that state, boundaries placed for that time
+RateEvaluation = Callable[[ParticleState, float], Rates]
+
+
+class Integrator(Protocol):
+    def advance(self, state: ParticleState, rates: Rates, time_s: float, dt: float,
+                evaluate: RateEvaluation) -> None:
+        """Advance state from t to t + dt given the rates at t."""
+
+
+@njit(cache=True, parallel=True)
+def _verlet_update(kind, position, velocity, density, velocity_previous, density_previous,
+                   acceleration, density_rate, xsph, shift, dt, euler, rho0):
+    half_dt2 = 0.5 * dt * dt
+    shifting = shift.shape[0] > 0
+    for i in prange(position.shape[0]):
+        rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
+        density_previous[i] = density[i]
+        if kind[i] != FLUID:
+            density[i] = boundary_density(rho_new, rho0)
+            continue
+        density[i] = rho_new
+        for d in range(3):
+            v = float(velocity[i, d])
+            v_new = v + dt * acceleration[i, d] if euler else velocity_previous[i, d] + 2.0 * dt * acceleration[i, d]
+            drift = v + xsph[i, d] + (shift[i, d] if shifting else 0.0)
+            position[i, d] += dt * drift + half_dt2 * acceleration[i, d]
+            velocity_previous[i, d] = v
+            velocity[i, d] = v_new
+
+
+class VerletIntegrator:
+    def __init__(self, parameters: SPHParameters):
+        self.parameters = parameters
+        self.steps_taken = 0
+
+    def is_euler_step(self) -> bool:
+        every = self.parameters.verlet_euler_every_steps
+        return self.steps_taken == 0 or (every > 0 and self.steps_taken % every == 0)
+
+    def advance(self, state, rates, time_s, dt, evaluate) -> None:
+        _verlet_update(state.kind, state.position, state.velocity, state.density,
+                       state.velocity_previous, state.density_previous,
+                       rates.acceleration, rates.density_rate, rates.xsph_velocity, rates.shifting_velocity, dt,
+                       self.is_euler_step(),
+                       self.parameters.reference_density_kg_m3)
+        self.steps_taken += 1
+
+
+@njit(cache=True, parallel=True)
+def _symplectic_predict(kind, position, velocity, density, acceleration, density_rate, xsph, shift, dt, rho0):
+    shifting = shift.shape[0] > 0
+    for i in prange(position.shape[0]):
+        density[i] += 0.5 * dt * density_rate[i]
+        if kind[i] != FLUID:
+            density[i] = boundary_density(density[i], rho0)
+            continue
+        for d in range(3):
+            position[i, d] += 0.5 * dt * (velocity[i, d] + xsph[i, d] + (shift[i, d] if shifting else 0.0))
+            velocity[i, d] += 0.5 * dt * acceleration[i, d]
+
+
+@njit(cache=True, parallel=True)
+def _symplectic_correct(kind, position, velocity, density, position_start, velocity_start, density_start,
+                        acceleration, density_rate, xsph, shift, dt, rho0):
+    shifting = shift.shape[0] > 0
+    for i in prange(position.shape[0]):
+        density[i] = density_start[i] + dt * density_rate[i]
+        if kind[i] != FLUID:
+            density[i] = boundary_density(density[i], rho0)
+            continue
+        for d in range(3):
+            v_new = velocity_start[i, d] + dt * acceleration[i, d]
+            drift = 0.5 * (v_new + velocity_start[i, d]) + xsph[i, d] + (shift[i, d] if shifting else 0.0)
+            position[i, d] = position_start[i, d] + dt * drift
+            velocity[i, d] = v_new
+
+
+class SymplecticIntegrator:
+    """The start of the step (r^n, v^n, rho^n) is kept in the Verlet history
+    arrays for v and rho, which then hold v^n and rho^n as a Verlet step would
+    leave them (a run may switch schemes), and in one position array kept
+    between steps: no allocation in the step."""
+
+    def __init__(self, parameters: SPHParameters):
+        self.parameters = parameters
+        self._position_start = np.empty((0, 3))
+
+    def advance(self, state, rates, time_s, dt, evaluate) -> None:
+        rho0 = self.parameters.reference_density_kg_m3
+        if self._position_start.shape != state.position.shape:      # first step, or particles removed
+            self._position_start = np.empty_like(state.position)
+        position_start = self._position_start
+        position_start[:] = state.position
+        velocity_start = state.velocity_previous
+        velocity_start[:] = state.velocity
+        density_start = state.density_previous
+        density_start[:] = state.density
+        _symplectic_predict(state.kind, state.position, state.velocity, state.density,
+                            rates.acceleration, rates.density_rate, rates.xsph_velocity, rates.shifting_velocity,
+                            dt, rho0)
+        half = evaluate(state, time_s + 0.5 * dt)
+        _symplectic_correct(state.kind, state.position, state.velocity, state.density,
+                            position_start, velocity_start, density_start,
+                            half.acceleration, half.density_rate, half.xsph_velocity, half.shifting_velocity,
+                            dt, rho0)
+
+
+def make_integrator(parameters: SPHParameters) -> Integrator:
+    if parameters.integrator is IntegratorName.VERLET:
+        return VerletIntegrator(parameters)
+    return SymplecticIntegrator(parameters)

@@ -1,0 +1,189 @@
+"""Modified Dynamic Boundary Conditions (mDBC), English, Domínguez, Vacondio,
+Crespo, Stansby, Lind, Chiapponi & Gómez-Gesteira (2021), Comput. Part.
+Mech. 9:1-15.
+
+Plain DBC lets a boundary particle's density grow by continuity as fluid
+arrives; a dry wall that gets wet is compressed by about the fluid's
+half-space kernel sum, and pushes the fluid off: the DBC gap of about one
+smoothing length, and impact pressures far above the flow's. mDBC instead
+gives each boundary particle k the fluid density extrapolated to it from its
+ghost node g_k, the mirror image of k across the wall surface:
+
+    [ sum V_a W_ga         sum V_a (r_a - r_g)^T W_ga      ] [rho_g      ]   [ sum m_a W_ga      ]
+    [ sum V_a grad W_ga    sum V_a grad W_ga (r_a - r_g)^T ] [grad rho_g ] = [ sum m_a grad W_ga ]
+
+(a first-order consistent SPH interpolation over fluid particles a, V_a =
+m_a / rho_a), then rho_k = rho_g + (r_k - r_g) . grad rho_g. Where the ghost
+node sees too little fluid for the linear fit, the Shepard mean
+rho_g = sum m_a W / sum V_a W is used; where it sees none, rho0. As in DBC the
+result is kept >= rho0, so that walls never pull on fluid.
+
+Velocity (`mdbc_slip`): with "zero" a fixed wall particle keeps its own
+velocity, zero, as in DBC. With "free_slip" it takes the fluid velocity at
+its ghost node, the Shepard mean v_g = sum V_a v_a W / sum V_a W, with the
+normal part reversed: v_k = v_g - 2 (v_g . n) n, n the unit vector from k to
+its ghost. The SPH mean of fluid and wall velocity then has no normal part at
+the wall surface (no penetration) and the wall imposes no tangential shear
+(free slip). A fluid particle approaching the wall sees twice its normal
+speed in the continuity equation, so the wall's resistance builds as the
+fluid arrives rather than once it is compressed against the wall: in the
+Lobovsky dam break at dp = 5 mm the gauge's first-contact reading went from
+4.5 to 1.9 rho g H (docs/validation.md). Moving and body particles keep their
+prescribed or rigid-body velocity. That velocity is the boundary condition's
+for the fluid: a body's DBC contact with a fixed wall reads the wall as at
+rest (fsi.sph.rates), so a body resting on a free-slip floor is not dragged along
+by the water passing over it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from fsi.config import ConfigError, MdbcSlip
+from fsi.sph.kernels import gradient_factor, kernel_value
+from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell
+from fsi.sph.particles import ParticleKind
+
+FLUID = int(ParticleKind.FLUID)
+FIXED = int(ParticleKind.FIXED_BOUNDARY)
+#: below this kernel sum at the ghost node (a full support gives 1) the
+#: linear fit is ill-posed and the Shepard mean is used
+MINIMUM_KERNEL_SUM = 0.5
+
+
+@njit(cache=True, inline="always")
+def _solve4(matrix, rhs):
+    """Gaussian elimination with partial pivoting on a 4x4 system, in place;
+    returns False where it is singular."""
+    for column in range(4):
+        pivot = column
+        for row in range(column + 1, 4):
+            if abs(matrix[row, column]) > abs(matrix[pivot, column]):
+                pivot = row
+        if abs(matrix[pivot, column]) < 1e-12:
+            return False
+        if pivot != column:
+            for k in range(4):
+                matrix[column, k], matrix[pivot, k] = matrix[pivot, k], matrix[column, k]
+            rhs[column], rhs[pivot] = rhs[pivot], rhs[column]
+        for row in range(column + 1, 4):
+            factor = matrix[row, column] / matrix[column, column]
+            for k in range(column, 4):
+                matrix[row, k] -= factor * matrix[column, k]
+            rhs[row] -= factor * rhs[column]
+    for row in range(3, -1, -1):
+        total = rhs[row]
+        for k in range(row + 1, 4):
+            total -= matrix[row, k] * rhs[k]
+        rhs[row] = total / matrix[row, row]
+    return True
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
+                          cell_start, order, origin, cell_size, shape, reach,
+                          h, alpha_d, kernel_id, rho0, dim, free_slip):
+    """Overwrite the density of every boundary particle that has a ghost node,
+    and with free_slip the velocity of the fixed ones (module docstring)."""
+    support2 = 4.0 * h * h
+    inverse_cell_size = 1.0 / cell_size
+    radius_cells = 2.0 * h * inverse_cell_size
+    # the fit's unknowns are scaled by h so that the matrix is O(1)
+    for k in prange(position.shape[0]):
+        if kind[k] == FLUID:
+            continue
+        gx = ghost_offset[k, 0]
+        gy = ghost_offset[k, 1]
+        gz = ghost_offset[k, 2]
+        if gx == 0.0 and gy == 0.0 and gz == 0.0:
+            continue
+        ghost = np.empty(3)
+        ghost[0] = position[k, 0] + gx
+        ghost[1] = position[k, 1] + gy
+        ghost[2] = position[k, 2] + gz
+        cell = cell_containing(ghost[0], ghost[1], ghost[2], origin, cell_size, shape)
+        offset_x, offset_y, offset_z = offset_in_cell(ghost[0], ghost[1], ghost[2], origin, inverse_cell_size,
+                                                      shape, cell)
+        matrix = np.zeros((4, 4))
+        rhs = np.zeros(4)
+        vx = 0.0              # sum V_a v_a W, for free slip
+        vy = 0.0
+        vz = 0.0
+        for dz in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
+                                               dy, dz, reach, radius_cells)
+                for n in range(start, end):
+                    a = order[n]
+                    if kind[a] != FLUID:
+                        continue
+                    # r_a - r_g, scaled by 1/h
+                    sx = position[a, 0] - ghost[0]
+                    sy = position[a, 1] - ghost[1]
+                    sz = position[a, 2] - ghost[2]
+                    r2 = sx * sx + sy * sy + sz * sz
+                    if r2 >= support2:
+                        continue
+                    r = math.sqrt(r2)
+                    w = kernel_value(r / h, alpha_d, kernel_id)
+                    # grad_g W(r_g - r_a) = F (r_g - r_a) = -F s, scaled by h
+                    f = -gradient_factor(r, h, alpha_d, kernel_id) * h if r > 0.0 else 0.0
+                    m_a = float(mass[a])           # single-precision state, double sums
+                    volume = m_a / density[a]
+                    s = (sx / h, sy / h, sz / h)
+                    grad = (f * sx, f * sy, f * sz)
+                    matrix[0, 0] += volume * w
+                    rhs[0] += m_a * w
+                    if free_slip:
+                        vx += volume * w * velocity[a, 0]
+                        vy += volume * w * velocity[a, 1]
+                        vz += volume * w * velocity[a, 2]
+                    for i in range(3):
+                        matrix[0, i + 1] += volume * s[i] * w
+                        matrix[i + 1, 0] += volume * grad[i]
+                        rhs[i + 1] += m_a * grad[i]
+                        for j in range(3):
+                            matrix[i + 1, j + 1] += volume * grad[i] * s[j]
+        kernel_sum = matrix[0, 0]
+        if kernel_sum <= 0.0:
+            extrapolated = rho0
+        else:
+            shepard = rhs[0] / kernel_sum
+            extrapolated = shepard
+            if kernel_sum >= MINIMUM_KERNEL_SUM:
+                if dim == 2:
+                    # y is not a direction in 2D: pin its gradient to zero
+                    for i in range(4):
+                        matrix[2, i] = 0.0
+                        matrix[i, 2] = 0.0
+                    matrix[2, 2] = 1.0
+                    rhs[2] = 0.0
+                if _solve4(matrix, rhs):
+                    # rho_k = rho_g + (r_k - r_g) . grad rho_g, with r_k - r_g = -offset
+                    extrapolated = rhs[0] - (gx * rhs[1] + gy * rhs[2] + gz * rhs[3]) / h
+                    # a fit far from the local mean is noise, not a gradient
+                    if not (0.5 * shepard < extrapolated < 1.5 * shepard):
+                        extrapolated = shepard
+        density[k] = max(extrapolated, rho0)
+        if free_slip and kind[k] == FIXED:
+            if kernel_sum > 0.0:          # the Shepard mean at the ghost node (zero where no fluid is)
+                vx /= kernel_sum
+                vy /= kernel_sum
+                vz /= kernel_sum
+            # v_k = v_g - 2 (v_g . n) n, with n = offset / |offset|
+            twice_normal = 2.0 * (vx * gx + vy * gy + vz * gz) / (gx * gx + gy * gy + gz * gz)
+            velocity[k, 0] = vx - twice_normal * gx
+            velocity[k, 1] = vy - twice_normal * gy
+            velocity[k, 2] = vz - twice_normal * gz
+
+
+def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO) -> None:
+    if len(state.ghost_offset) != state.count:
+        raise ConfigError("mDBC walls need ghost nodes, and this case was built without them: "
+                          "build it with wall_treatment='mdbc' instead of changing the scheme afterwards")
+    mdbc_boundary_density(state.position, state.velocity, state.density, state.mass, state.kind, state.ghost_offset,
+                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
+                          constants.h, constants.alpha_d, constants.kernel_id, constants.rho0, dim,
+                          slip == MdbcSlip.FREE_SLIP)

@@ -1,2 +1,0 @@
-"""One module per physical term, each a small function of one particle pair
-(or one particle) so that `fsi.rates` can fuse them into a single pass."""

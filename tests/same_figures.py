@@ -1,0 +1,133 @@
+"""Do two trees of fsi compute the same figures? For a change that moves code
+and must change nothing it computes.
+
+    python tests/same_figures.py record TREE OUT     # every case and scenario, run with TREE's fsi
+    python tests/same_figures.py compare OUT_A OUT_B # equal to the last digit, or each difference
+
+`record` runs, each in a fresh process that imports TREE's fsi (PYTHONPATH),
+every name that `fsi list` prints:
+- every validation case: `fsi validate NAME --json` at twice its default dp
+  (coarse), to min(its end time, VALIDATE_END_S);
+- every name: `fsi run NAME --t-end RUN_END_S --out DIR`, and the SHA-1 of
+  every dataset of the HDF5 file it writes (particles at every frame, bodies,
+  instrument series), so that the runs must agree to the bit, not only in
+  their headline figures.
+Wall times and phase timings are left out; every other field is compared as
+written (floats by their repr). The JSON of the two trees may name a field
+differently (FIELD_ALIASES): the comparison is of values.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+VALIDATE_END_S = 0.2
+RUN_END_S = 0.004
+#: what differs from run to run, not from code to code
+VOLATILE = {"wall_s", "timings_s", "phase_shares", "run_dir", "output"}
+#: the same field under another name in another tree's JSON
+FIELD_ALIASES = {"case": "name", "scenario": "name", "sim_time": "sim_time_s"}
+
+
+def fsi(tree: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    environment = dict(os.environ, PYTHONPATH=str(tree))
+    return subprocess.run([sys.executable, "-m", "fsi.cli", *args], cwd=cwd, env=environment,
+                          capture_output=True, text=True, timeout=1800)
+
+
+def normalised(value):
+    """The JSON with volatile fields dropped, aliases resolved and nested
+    'notes' merged into the top level."""
+    if isinstance(value, dict):
+        flat = dict(value)
+        flat.update(flat.pop("notes", None) or {})
+        return {FIELD_ALIASES.get(k, k): normalised(v) for k, v in sorted(flat.items()) if k not in VOLATILE}
+    if isinstance(value, list):
+        return [normalised(v) for v in value]
+    return value
+
+
+def dataset_digests(path: Path) -> dict[str, str]:
+    import h5py
+    digests = {}
+    with h5py.File(path, "r") as run:
+        def visit(name, item):
+            if isinstance(item, h5py.Dataset) and not any(v in name for v in VOLATILE):
+                digests[name] = hashlib.sha1(item[()].tobytes() if item.shape != () else
+                                             repr(item[()]).encode()).hexdigest()
+        run.visititems(visit)
+    return digests
+
+
+def record(tree: Path, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    work = out / "runs"
+    work.mkdir(exist_ok=True)
+    listing = fsi(tree, "list", cwd=work)
+    if listing.returncode:
+        sys.exit(listing.stderr)
+    figures = {}
+    for line in listing.stdout.splitlines():
+        name, kind = line.split()[:2]
+        entry = {}
+        if kind == "validation":
+            probe = fsi(tree, "validate", name, "--json", "--t-end", "1e-5", cwd=work)
+            if probe.returncode == 0:
+                default = json.loads(probe.stdout.splitlines()[-1])
+                end = min(VALIDATE_END_S, default.get("end_time_s") or VALIDATE_END_S)
+                validated = fsi(tree, "validate", name, "--json", "--dp", repr(2 * default["dp"]),
+                                "--t-end", repr(end), cwd=work)
+                entry["validate"] = (normalised(json.loads(validated.stdout.splitlines()[-1]))
+                                     if validated.returncode == 0 else {"error": validated.stderr[-500:]})
+            else:
+                entry["validate"] = {"error": probe.stderr[-500:]}
+        run_dir = work / name
+        ran = fsi(tree, "run", name, "--t-end", repr(RUN_END_S), "--out", str(run_dir), cwd=work)
+        entry["run_status"] = ran.returncode
+        if ran.returncode == 0:
+            entry["summary"] = normalised(json.loads((run_dir / "summary.json").read_text()))
+            entry["datasets"] = dataset_digests(run_dir / f"{name}.h5")
+        else:
+            entry["refusal"] = ran.stderr.strip()[-300:]
+        figures[name] = entry
+        print(f"{name}: recorded", flush=True)
+    (out / "figures.json").write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
+
+
+def differences(a, b, where="") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        found = []
+        for key in sorted(set(a) | set(b)):
+            if key not in a or key not in b:
+                found.append(f"{where}/{key}: only in {'the second' if key not in a else 'the first'}")
+            else:
+                found += differences(a[key], b[key], f"{where}/{key}")
+        return found
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def compare(first: Path, second: Path) -> int:
+    a = json.loads((first / "figures.json").read_text())
+    b = json.loads((second / "figures.json").read_text())
+    found = differences(a, b)
+    for line in found:
+        print(line)
+    compared = sum(len(e.get("datasets", {})) for e in a.values())
+    print(f"{len(a)} names, {compared} HDF5 datasets: "
+          + ("the same figures" if not found else f"{len(found)} differences"))
+    return 1 if found else 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "record":
+        record(Path(sys.argv[2]).resolve(), Path(sys.argv[3]).resolve())
+    elif len(sys.argv) == 4 and sys.argv[1] == "compare":
+        sys.exit(compare(Path(sys.argv[2]), Path(sys.argv[3])))
+    else:
+        sys.exit(__doc__)
