@@ -45,6 +45,7 @@ import sys
 import tempfile
 import warnings
 from contextlib import contextmanager
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,9 @@ from fsi.bodies.types import BodyState, RigidBodySpec, Wrench
 from fsi.config import ConfigError
 from fsi.build.geometry import convex_parts
 from fsi.bodies.rotation import conjugate, from_matrix, from_rotation_vector, multiply, normalised
+
+#: what a checkpoint keeps of each body
+BODY_STATE_FIELDS = tuple(f.name for f in fields(BodyState))
 
 try:
     import pybullet
@@ -243,6 +247,21 @@ class PyBulletAdapter:
         self._states[body] = BodyState(position_m=position, orientation_wxyz=q, linear_velocity_m_s=velocity,
                                        angular_velocity_rad_s=omega)
         return self._states[body]
+
+    # -- checkpoints (fsi.run.checkpoint) -----------------------------------------
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Every body's BodyState; a restart resets Bullet to them (its
+        contact cache starts anew, so a restart is not bit for bit)."""
+        states = [self.state(i) for i in range(len(self._ids))]
+        return {f"state_{key}": np.array([getattr(s, key) for s in states]).reshape(len(states), -1)
+                for key in BODY_STATE_FIELDS}
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        count = len(arrays["state_position_m"])
+        if count != len(self._ids):
+            raise ConfigError(f"the checkpoint holds {count} bodies, this case {len(self._ids)}")
+        for i in range(count):
+            self.set_state(i, BodyState(**{key: arrays[f"state_{key}"][i] for key in BODY_STATE_FIELDS}))
 
     def set_state(self, body: int, state: BodyState) -> None:
         self._check(body)

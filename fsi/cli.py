@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -44,14 +43,14 @@ def _add_scheme_arguments(parser):
 
 
 def cmd_list(args) -> int:
-    from fsi.run.scene import scenario_entries
-    from fsi.validation import CASES, get_case
-    scenarios = scenario_entries()
-    width = max(len(name) for name in [*CASES, *scenarios]) + 2
+    from fsi.run.registry import scenario_entries
+    from fsi.validation import case_factories, get_case
+    scenarios, cases = scenario_entries(), case_factories()
+    width = max(len(name) for name in [*cases, *scenarios]) + 2
     for name, entry in scenarios.items():
         dims = "/".join(str(d) for d in entry.dims)
         print(f"{name:<{width}}scenario    {dims}D  {entry.description}")
-    for name in CASES:
+    for name in cases:
         case = get_case(name)
         print(f"{name:<{width}}validation  {case.dim}D  {case.description}")
     return 0
@@ -60,8 +59,8 @@ def cmd_list(args) -> int:
 def _check_adapter(args) -> None:
     """An unknown or uninstalled backend is refused before any compute."""
     if args.adapter is not None:
-        from fsi.bodies.backends import make_adapter
-        make_adapter(args.adapter)
+        from fsi.bodies.backends import check_backend
+        check_backend(args.adapter)
 
 
 def cmd_validate(args) -> int:
@@ -75,8 +74,8 @@ def cmd_validate(args) -> int:
     if args.json:
         print(result.to_json())
     else:
-        print(f"{result.case}: dp = {result.dp:g} m, {result.particles} particles, {result.steps} steps, "
-              f"t = {result.sim_time:.4g} s, wall {result.wall_s:.1f} s, {result.status}")
+        print(f"{result.name}: dp = {result.dp:g} m, {result.particles} particles, {result.steps} steps, "
+              f"t = {result.sim_time_s:.4g} s, wall {result.wall_s:.1f} s, {result.status}")
         for key, value in result.metrics.items():
             print(f"  {key:<16} {value}   reference: {result.reference.get(key, '')}")
         print("  passed" if result.passed else "  NOT passed")
@@ -99,90 +98,87 @@ def _restart(args):
     if given:
         raise ConfigError(f"--restart continues a run with its own settings; drop {', '.join(given)} "
                           "(only --t-end may extend it)")
-    restart = checkpoint.load(args.restart)
-    if restart.run["name"] != args.name:
-        raise ConfigError(f"{args.restart} is a run of {restart.run['name']!r}, not {args.name!r}")
-    return restart
+    return checkpoint.load(args.restart)
+
+
+def _runnable(name: str):
+    """('scenario', ScenarioEntry) or ('validation', ValidationCase) for a
+    registered name, a scene file or MODULE:ATTRIBUTE."""
+    from fsi.run.registry import get_scenario, is_scene_source, scenario_entries
+    from fsi.validation import case_factories, get_case
+    if is_scene_source(name):
+        return "scenario", get_scenario(name)
+    scenarios = scenario_entries()
+    if name in scenarios:
+        return "scenario", scenarios[name]
+    if name in case_factories():
+        return "validation", get_case(name)
+    raise ConfigError(f"unknown scenario or validation case {name!r}; fsi list shows them all, "
+                      "and a scene of your own runs as fsi run path/to/scene.py or MODULE:ATTRIBUTE")
 
 
 def cmd_run(args) -> int:
-    from fsi.run.scene import config_from_json, configure, print_summary, run_scene, scenario_entries
-    from fsi.validation import CASES, get_case
-    scenarios = scenario_entries()
-    if args.name not in scenarios:
-        if args.name not in CASES:
-            raise ConfigError(f"unknown scenario or validation case {args.name!r}; fsi list shows them all")
-        refusal = get_case(args.name).not_one_run
-        if refusal:                       # before any checkpoint is read or directory made
-            raise ConfigError(refusal)
-    restart = _restart(args) if args.restart is not None else None
-    if restart is not None and restart.run["kind"] == "scenario":
-        entry = scenarios[args.name]
-        config = configure(entry, end_time_s=args.t_end,
-                           base=config_from_json(entry.config_type, restart.run["config"]))
-        scene = entry.build(config)
-        scene.output_interval_s = restart.run["output_interval_s"]
-        print(f"{args.name}: continuing {args.restart} from t = {restart.time_s:.4g} s "
-              f"(step {restart.scalars['step_count']})", file=sys.stderr)
-        result = run_scene(scene, args.restart, adapter=restart.run["adapter"], progress=sys.stderr.isatty(),
-                           checkpoints=_checkpoint_policy(args), restart=restart)
-        print_summary(result)
-        return 0 if result.status == "completed" else 2
-    if restart is not None:
-        return _run_validation_case(args, restart)
-    if args.name in scenarios:
-        entry = scenarios[args.name]
-        if _scheme_options(args):
-            raise ConfigError("scheme options (--kernel, --integrator, ...) apply to validation cases; "
-                              "a scenario's scheme is in its config")
-        config = configure(entry, dp=args.dp, end_time_s=args.t_end, dim=args.dim)
-        _check_adapter(args)
-        scene = entry.build(config)
-        if args.output_interval is not None:
-            scene.output_interval_s = args.output_interval
-        result = run_scene(scene, args.out or Path("runs") / args.name, adapter=args.adapter,
-                           progress=sys.stderr.isatty(), checkpoints=_checkpoint_policy(args))
-        print_summary(result)
-        return 0 if result.status == "completed" else 2
-    if args.dim is not None:
-        raise ConfigError("--dim applies to scenarios; a validation case that offers 2D runs it with "
-                          "fsi validate CASE --dim 2")
-    return _run_validation_case(args)
-
-
-def _run_validation_case(args, restart=None) -> int:
-    from fsi.run.io import RunWriter, write_text_atomic
-    from fsi.run.scene import writable_directory
+    """One path for every runnable thing: find it, build its scene (from
+    the command line, or from a checkpoint's recipe), run it, summarise."""
+    from fsi.run.runner import print_summary, run_scene, scenario_recipe, writable_directory
+    from fsi.run.scene import config_from_json, configure
     from fsi.validation import get_case
-    if restart is None:
-        scheme, adapter = _scheme_options(args), args.adapter
-        _check_adapter(args)
-        out = writable_directory(args.out or Path("runs") / args.name)
-        case = get_case(args.name, **scheme)
-        dp = args.dp if args.dp is not None else case.default_dp()
-        end = args.t_end or case.end_time_s()
-        interval = args.output_interval or end / 50
-    else:
+    if args.name is None and args.restart is None:
+        raise ConfigError("name a scenario, a validation case or a scene file (fsi list), or give --restart DIR")
+    found = _runnable(args.name) if args.name is not None else None
+    if found is not None and found[0] == "validation" and found[1].not_one_run:
+        raise ConfigError(found[1].not_one_run)       # before any checkpoint is read or directory made
+    restart = _restart(args) if args.restart is not None else None
+    if restart is not None:
         run = restart.run
-        scheme, adapter, dp, interval = run["scheme"], run["adapter"], run["dp"], run["output_interval_s"]
-        out = Path(args.restart)
-        case = get_case(args.name, **scheme)
-        end = args.t_end or run["end_time_s"]
-        print(f"{args.name}: continuing {out} from t = {restart.time_s:.4g} s (step {restart.scalars['step_count']})",
+        if found is None:
+            found = _runnable(run.get("source", run["name"]) if run["kind"] == "scenario" else run["name"])
+        if found[1].name != run["name"]:
+            raise ConfigError(f"{args.restart} is a run of {run['name']!r}, not {found[1].name!r}")
+        kind, adapter, out = run["kind"], run["adapter"], Path(args.restart)
+        if kind == "scenario":
+            entry = found[1]
+            config = configure(entry, end_time_s=args.t_end, base=config_from_json(entry.config_type, run["config"]))
+            scene = entry.build(config)
+            scene.output_interval_s = run["output_interval_s"]
+            recipe = scenario_recipe(scene, entry.source)
+        else:
+            case = get_case(run["name"], **run["scheme"])
+            end = args.t_end or run["end_time_s"]
+            scene = case.scene(run["dp"], end, run["output_interval_s"])
+            recipe = {"kind": "validation", "scheme": run["scheme"], "dp": run["dp"], "end_time_s": end}
+        print(f"{scene.name}: continuing {out} from t = {restart.time_s:.4g} s (step {restart.scalars['step_count']})",
               file=sys.stderr)
-    built = case.build(dp)
-    path = out / f"{args.name}.h5"
-    writer = RunWriter(path, built) if restart is None else RunWriter.resume(path, built, restart.time_s)
-    identity = {"kind": "validation", "name": args.name, "scheme": scheme, "adapter": adapter, "dp": dp,
-                "end_time_s": end, "output_interval_s": interval,
-                "particles": built.state.count if restart is None else restart.run["particles"]}
-    result = case.run(end_time_s=end, writer=writer, output_interval_s=interval,
-                      progress=sys.stderr.isatty(), case=built, adapter=adapter,
-                      checkpoints=_checkpoint_policy(args), run_dir=out, run_identity=identity, restart=restart)
-    write_text_atomic(out / "summary.json", result.to_json())
-    print(f"{args.name}: {result.steps} steps to t = {result.sim_time:.4g} s in {result.wall_s:.1f} s; "
-          f"{result.status}; output {out / (args.name + '.h5')}")
-    print(json.dumps(result.metrics))
+    else:
+        kind, adapter = found[0], args.adapter
+        if kind == "scenario":
+            entry = found[1]
+            if _scheme_options(args):
+                raise ConfigError("scheme options (--kernel, --integrator, ...) apply to validation cases; "
+                                  "a scenario's scheme is in its config")
+            config = configure(entry, dp=args.dp, end_time_s=args.t_end, dim=args.dim)
+            _check_adapter(args)
+            scene = entry.build(config)
+            if args.output_interval is not None:
+                scene.output_interval_s = args.output_interval
+            recipe = scenario_recipe(scene, entry.source)
+        else:
+            if args.dim is not None:
+                raise ConfigError("--dim applies to scenarios; a validation case that offers 2D runs it with "
+                                  "fsi validate CASE --dim 2")
+            scheme = _scheme_options(args)
+            _check_adapter(args)
+            case = get_case(args.name, **scheme)
+            if args.dp is not None and not args.dp > 0:
+                raise ConfigError(f"--dp must be positive, got {args.dp}")
+            dp = args.dp if args.dp is not None else case.default_dp()
+            end = args.t_end or case.end_time_s()
+            scene = case.scene(dp, end, args.output_interval or end / 50)
+            recipe = {"kind": "validation", "scheme": scheme, "dp": dp, "end_time_s": end}
+        out = writable_directory(args.out or Path("runs") / scene.name)
+    result = run_scene(scene, out, adapter=adapter, progress=sys.stderr.isatty(), checkpoints=_checkpoint_policy(args),
+                       restart=restart, recipe=recipe)
+    print_summary(result)
     return 0 if result.status == "completed" else 2
 
 
@@ -216,7 +212,8 @@ def cmd_bench(args) -> int:
         print(f"fsi bench: error: {error}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(summary(results) if args.summary else results))
+        from fsi.run.io import json_text
+        print(json_text(summary(results) if args.summary else results))
         return 0
     print_table(results)
     for name in cases:
@@ -276,9 +273,9 @@ def _spacings(text):
 
 def cmd_advise(args) -> int:
     from fsi.workflows.advise import advise, describe, parse_target
-    from fsi.validation import CASES, get_case
-    if args.case not in CASES:
-        raise ConfigError(f"unknown validation case {args.case!r}; known: {', '.join(sorted(CASES))}")
+    from fsi.validation import case_factories, get_case
+    if args.case not in case_factories():
+        raise ConfigError(f"unknown validation case {args.case!r}; known: {', '.join(sorted(case_factories()))}")
     if not get_case(args.case).has_error_metrics:
         raise ConfigError(f"{args.case} compares runs with each other, not with data: it has no error metric "
                           "to advise on (fsi validate reports its differences)")
@@ -290,7 +287,8 @@ def cmd_advise(args) -> int:
     advice = advise(args.case, metric, target, variant=args.variant, study_csv=args.study,
                     dps=_spacings(args.dp) if args.dp else None, verify=args.verify,
                     progress=None if args.json else show)
-    print(json.dumps(advice.as_dict()) if args.json else describe(advice))
+    from fsi.run.io import json_text
+    print(json_text(advice.as_dict()) if args.json else describe(advice))
     return 0
 
 
@@ -327,8 +325,10 @@ def main(argv=None) -> int:
     validate.add_argument("--strict", action="store_true", help="exit 1 when the case does not pass")
     validate.set_defaults(handler=cmd_validate)
 
-    run = commands.add_parser("run", help="run a scenario (or a validation case) and write HDF5 + XDMF output")
-    run.add_argument("name")
+    run = commands.add_parser("run", help="run a scenario, a validation case or a scene file of your own, and "
+                              "write HDF5 + XDMF output")
+    run.add_argument("name", nargs="?", help="a name of fsi list, path/to/scene.py (a file with a SCENARIO), or "
+                     "MODULE:ATTRIBUTE (not needed with --restart)")
     run.add_argument("--out", help="output directory (default: runs/NAME)")
     run.add_argument("--dim", type=int, choices=[2, 3], help="2D or 3D, where a scenario offers both")
     run.add_argument("--output-interval", type=float, dest="output_interval", help="frame interval [s]")
@@ -357,7 +357,8 @@ def main(argv=None) -> int:
     bench.set_defaults(handler=cmd_bench)
 
     members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")
-    members.add_argument("scenario", nargs="?", help="the scenario (not needed with --resume)")
+    members.add_argument("scenario", nargs="?", help="the scenario: a name of fsi list, path/to/scene.py or "
+                         "MODULE:ATTRIBUTE (not needed with --resume)")
     members.add_argument("--param", action="append", metavar="NAME=VALUES",
                          help="a config field and its values V1,V2,... (a grid), or LOW:HIGH with --samples")
     members.add_argument("--samples", type=int, help="a Latin-hypercube sample of N members over the ranges")

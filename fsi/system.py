@@ -118,8 +118,10 @@ class Simulation:
         dt = stable_time_step(self.parameters, self.state, rates)           # CFL / force / viscous
         check_time_step(dt, self.guards, self.step_count, self.time_s)
         self._timed("integration", self.integrator.advance, self.state, rates, self.time_s, dt, self.evaluate)
-        # body wrenches from the rates the fluid update used last (t, or t + dt/2 for symplectic)
-        self._timed("coupling", self.coupling.send_forces, self.state, self.rates, dt)              # Eq. 14, backend
+        # the coupling's two calls: the bodies advanced once, with wrenches from the
+        # rates the fluid update used last (t, or t + dt/2 for symplectic), then
+        # the boundary particles placed from the states that step read
+        self._timed("coupling", self.coupling.advance, self.state, self.rates, dt)                  # Eq. 14, backend
         self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
         self._filter_density()                                              # Shepard every M steps
         self.time_s += dt
@@ -184,7 +186,7 @@ class Simulation:
                            self._containers, p.particle_spacing_m, p.dim):
             self._check_fluid()
         if self.coupling.body_count:
-            check_bodies([s.name for s in self.coupling.specs], self.coupling.body_states(), self.case.domain,
+            check_bodies([s.name for s in self.coupling.specs], self.coupling.states, self.case.domain,
                          self.step_count, self.time_s)
 
     def _check_fluid(self) -> None:

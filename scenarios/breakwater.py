@@ -22,7 +22,7 @@ from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.build.geometry import polygon_prism, polygons_prism
 from fsi.run.measurements import SurfaceGauges, Tracers
-from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 from fsi.bodies.waves import PistonRegularWaves
 
 
@@ -118,5 +118,8 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
 SCENARIO = ScenarioEntry("breakwater", "regular waves run up a breakwater with an armour layer of blocks "
                          "(2D, seed Figs. 2-3)", BreakwaterConfig, build)
 
-if __name__ == "__main__":
-    raise SystemExit(script_main(SCENARIO))
+if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
+    import sys
+
+    from fsi.cli import main
+    raise SystemExit(main(["run", __file__, *sys.argv[1:]]))

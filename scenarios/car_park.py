@@ -37,7 +37,7 @@ from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters, dam_break_sound_speed
 from fsi.build.geometry import polygon_prism
 from fsi.run.measurements import BodyGaps, SurfaceGauges
-from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 
 #: the car's side profile, (x / length, z / height) counter-clockwise
 PROFILE = ((0.0, 0.05), (0.04, 0.0), (0.96, 0.0), (1.0, 0.05), (1.0, 0.5), (0.8, 0.56),
@@ -227,5 +227,8 @@ def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_na
 SCENARIO = ScenarioEntry("car_park", "a dam-break flood washes four cars (1:20, 2D) into each other and a wall "
                          "(seed Fig. 6)", CarParkConfig, build)
 
-if __name__ == "__main__":
-    raise SystemExit(script_main(SCENARIO))
+if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
+    import sys
+
+    from fsi.cli import main
+    raise SystemExit(main(["run", __file__, *sys.argv[1:]]))

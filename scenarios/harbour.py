@@ -18,7 +18,7 @@ from fsi.build.boxes import whole_spacings
 from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.run.measurements import PressureProbes, StructureLoad, SurfaceGauges
-from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 from fsi.bodies.waves import GoringSolitaryWave
 
 
@@ -87,5 +87,8 @@ def _overtopped_volume(record: RunRecord, wall_x: float, crest: float) -> float:
 SCENARIO = ScenarioEntry("harbour", "a solitary wave overtops a seawall and floods the promenade (2D, seed Fig. 4)",
                          HarbourConfig, build)
 
-if __name__ == "__main__":
-    raise SystemExit(script_main(SCENARIO))
+if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
+    import sys
+
+    from fsi.cli import main
+    raise SystemExit(main(["run", __file__, *sys.argv[1:]]))

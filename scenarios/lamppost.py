@@ -24,7 +24,7 @@ from fsi.build.boxes import whole_spacings
 from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters, dam_break_sound_speed
 from fsi.run.measurements import StructureLoad, SurfaceGauges
-from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 
 
 @dataclass(frozen=True)
@@ -95,5 +95,8 @@ def build(config: LamppostConfig = LamppostConfig()) -> Scene:
 SCENARIO = ScenarioEntry("lamppost", "a dam-break bore through a balustrade against a lamppost on a promenade "
                          "(3D, seed Fig. 5)", LamppostConfig, build, dims=(3,))
 
-if __name__ == "__main__":
-    raise SystemExit(script_main(SCENARIO))
+if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
+    import sys
+
+    from fsi.cli import main
+    raise SystemExit(main(["run", __file__, *sys.argv[1:]]))

@@ -23,7 +23,7 @@ from fsi.build.boxes import whole_spacings
 from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters
 from fsi.run.measurements import StructureLoad, SurfaceGauges
-from fsi.run.scene import RunRecord, Scene, ScenarioEntry, script_main
+from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 from fsi.bodies.waves import GoringSolitaryWave
 
 
@@ -93,5 +93,8 @@ def build(config: OffshorePlatformConfig = OffshorePlatformConfig()) -> Scene:
 SCENARIO = ScenarioEntry("offshore_platform", "a solitary wave on a platform with legs and a deck "
                          "(3D, seed Fig. 1)", OffshorePlatformConfig, build, dims=(3,))
 
-if __name__ == "__main__":
-    raise SystemExit(script_main(SCENARIO))
+if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
+    import sys
+
+    from fsi.cli import main
+    raise SystemExit(main(["run", __file__, *sys.argv[1:]]))

@@ -14,7 +14,8 @@ every name that `fsi list` prints:
   their headline figures.
 Wall times and phase timings are left out; every other field is compared as
 written (floats by their repr). The JSON of the two trees may name a field
-differently (FIELD_ALIASES): the comparison is of values.
+differently (FIELD_ALIASES): the comparison is of values. A field or dataset
+that only the second tree writes is listed apart: new output is not a change.
 """
 from __future__ import annotations
 
@@ -98,26 +99,35 @@ def record(tree: Path, out: Path) -> None:
     (out / "figures.json").write_text(json.dumps(figures, indent=1, sort_keys=True) + "\n")
 
 
-def differences(a, b, where="") -> list[str]:
+def differences(a, b, where="", added=None) -> list[str]:
+    """Each value of the first tree that the second lacks or computes
+    otherwise; what only the second has goes into `added` (new output is
+    not a change of what the first computed)."""
     if isinstance(a, dict) and isinstance(b, dict):
         found = []
         for key in sorted(set(a) | set(b)):
-            if key not in a or key not in b:
-                found.append(f"{where}/{key}: only in {'the second' if key not in a else 'the first'}")
+            if key not in b:
+                found.append(f"{where}/{key}: missing from the second")
+            elif key not in a:
+                if added is not None:
+                    added.append(f"{where}/{key}")
             else:
-                found += differences(a[key], b[key], f"{where}/{key}")
+                found += differences(a[key], b[key], f"{where}/{key}", added)
         return found
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]")]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]", added)]
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
 def compare(first: Path, second: Path) -> int:
     a = json.loads((first / "figures.json").read_text())
     b = json.loads((second / "figures.json").read_text())
-    found = differences(a, b)
+    added: list[str] = []
+    found = differences(a, b, added=added)
     for line in found:
         print(line)
+    if added:
+        print(f"only in the second ({len(added)}): " + ", ".join(added))
     compared = sum(len(e.get("datasets", {})) for e in a.values())
     print(f"{len(a)} names, {compared} HDF5 datasets: "
           + ("the same figures" if not found else f"{len(found)} differences"))

@@ -57,7 +57,7 @@ def test_a_continued_run_equals_the_uninterrupted_one_bit_for_bit_on_the_builtin
     a, b = by_identity(whole.state), by_identity(continued.state)
     for name in STATE_FIELDS:
         assert np.array_equal(a[name], b[name]), name
-    body_a, body_b = whole.coupling.body_states()[0], continued.coupling.body_states()[0]
+    body_a, body_b = whole.coupling.states[0], continued.coupling.states[0]
     assert np.array_equal(body_a.position_m, body_b.position_m)
     assert np.array_equal(body_a.linear_velocity_m_s, body_b.linear_velocity_m_s)
     # it went somewhere: landed on the floor, then moved by the water
@@ -69,7 +69,7 @@ def test_a_continued_run_on_pybullet_stays_within_a_tenth_of_a_millimetre(tmp_pa
     # solver's warm-start cache is not part of its public state, so the
     # continued contact may differ slightly (measured: 0 here, bound 1e-4 m)
     whole, continued = continued_against_uninterrupted(tmp_path, "pybullet", "verlet")
-    body_a, body_b = whole.coupling.body_states()[0], continued.coupling.body_states()[0]
+    body_a, body_b = whole.coupling.states[0], continued.coupling.states[0]
     assert np.abs(body_a.position_m - body_b.position_m).max() < 1e-4
     a, b = by_identity(whole.state), by_identity(continued.state)
     assert np.abs(a["position"] - b["position"]).max() < 1e-4

@@ -15,10 +15,10 @@ def test_validate_json_contract(capsys, tmp_path):
                  "--plot", str(tmp_path / "front.png")])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
-    for key in ("case", "dp", "dim", "particles", "steps", "sim_time", "wall_s", "metrics", "reference", "passed"):
+    for key in ("name", "dp", "dim", "particles", "steps", "sim_time_s", "wall_s", "metrics", "reference", "passed"):
         assert key in result
-    assert result["case"] == "dambreak2d" and result["dim"] == 2
-    assert result["sim_time"] == pytest.approx(0.05, abs=1e-3)
+    assert result["name"] == "dambreak2d" and result["dim"] == 2
+    assert result["sim_time_s"] == pytest.approx(0.05, abs=1e-3)
     # the run stops before the experiment's last points: those metrics are absent (null), not invented
     assert result["metrics"]["front_error"] is None and result["passed"] is False
     assert (tmp_path / "front.png").stat().st_size > 1000

@@ -177,7 +177,7 @@ def test_ten_seconds_of_still_water_lose_no_particle():
     from fsi.validation.hydrostatic import Hydrostatic, HydrostaticConfig
     result = Hydrostatic(HydrostaticConfig(dim=2, end_time_s=10.0, judge_window_s=1.0)).run(dp=1.0 / 10)
     assert result.status == "completed"
-    assert result.notes["leaked_fluid"] == 0 and result.notes["removed_fluid"] == 0
+    assert result.leaked_fluid == 0 and result.removed_fluid == 0
     assert result.metrics["leaked"] == 0
 
 
@@ -187,5 +187,5 @@ def test_a_full_dam_break_loses_no_particle():
     from fsi.validation.dambreak2d import DamBreak2D
     simulation_result = DamBreak2D().run(dp=0.05715 / 8, end_time_s=1.6)
     assert simulation_result.status == "completed"
-    assert simulation_result.notes["leaked_fluid"] == 0
-    assert simulation_result.notes["removed_fluid"] == 0
+    assert simulation_result.leaked_fluid == 0
+    assert simulation_result.removed_fluid == 0

@@ -130,7 +130,7 @@ def test_a_submerged_cylinder_released_from_rest_accelerates_as_potential_flow_s
     simulation = Simulation(builder.build("released"))
     while simulation.time_s < 0.1:
         simulation.step()
-    body = simulation.coupling.body_states()[0]
+    body = simulation.coupling.states[0]
     mean_acceleration = body.linear_velocity_m_s[2] / simulation.time_s
     assert mean_acceleration == pytest.approx(9.81 * 500.0 / (500.0 + 1000.0), rel=0.10)
     assert body.position_m[2] - 0.2 == pytest.approx(0.5 * mean_acceleration * simulation.time_s ** 2, rel=0.05)
@@ -165,12 +165,12 @@ def test_fluid_and_free_body_conserve_linear_momentum_without_gravity(integrator
     def momentum():
         s = simulation.state
         fluid = s.mass[s.fluid, None].astype(float) * s.velocity[s.fluid]
-        return fluid.sum(axis=0) + mass * simulation.coupling.body_states()[0].linear_velocity_m_s
+        return fluid.sum(axis=0) + mass * simulation.coupling.states[0].linear_velocity_m_s
 
     start = momentum()
     while simulation.time_s < 0.1:
         simulation.step()
-    body_velocity = simulation.coupling.body_states()[0].linear_velocity_m_s
+    body_velocity = simulation.coupling.states[0].linear_velocity_m_s
     assert body_velocity[0] > 0.05                      # the water did push the body
     np.testing.assert_allclose(momentum(), start, atol=0.01 * abs(start[0]))
 
@@ -186,7 +186,7 @@ def test_free_body_in_a_2d_run_stays_in_the_plane():
     s = simulation.state
     body = s.kind == ParticleKind.BODY_BOUNDARY
     assert np.all(s.position[body, 1] == 0.0) and np.all(s.velocity[body, 1] == 0.0)
-    state = simulation.coupling.body_states()[0]
+    state = simulation.coupling.states[0]
     assert state.angular_velocity_rad_s[[0, 2]].tolist() == [0.0, 0.0]
     assert abs(state.angular_velocity_rad_s[1]) > 0         # it does turn, about y
 
@@ -204,9 +204,9 @@ def test_heavy_body_dropped_on_the_floor_does_not_pass_through_it():
     lowest, largest_contact = np.inf, 0.0
     while simulation.time_s < 0.2:
         simulation.step()
-        lowest = min(lowest, simulation.coupling.body_states()[0].position_m[2] - 0.025)
+        lowest = min(lowest, simulation.coupling.states[0].position_m[2] - 0.025)
         largest_contact = max(largest_contact, simulation.coupling.last_contact_forces[0, 2])
     assert lowest > -0.5 * dp                                # the wall's surface is at z = 0
-    assert simulation.coupling.body_states()[0].linear_velocity_m_s[2] > 0      # bounced back up
+    assert simulation.coupling.states[0].linear_velocity_m_s[2] > 0      # bounced back up
     assert largest_contact > 10 * 2500.0 * 9.81 * 0.005     # an impact, many times the weight
     assert np.all(simulation.coupling.last_forces == 0.0)     # no water touched it

@@ -156,3 +156,17 @@ def test_the_command_against_a_dask_scheduler_and_worker_started_by_hand(tmp_pat
             if process is not None:
                 process.terminate()
                 process.wait(timeout=30)
+
+
+def test_an_ensemble_of_a_scene_file_of_ones_own(local_client, tmp_path):
+    """A risk study's own scene, in a file outside the package: the members
+    find it on the workers by its full path (kept in ensemble.json)."""
+    from test_user_scene import SCENE_FILE
+    scene = tmp_path / "study" / "my_column.py"
+    scene.parent.mkdir()
+    scene.write_text(SCENE_FILE)
+    out = tmp_path / "ens"
+    table = ensemble.run(str(scene), {"column_height_m": [0.15, 0.2]}, out, client=local_client, plots=False)
+    assert [row["status"] for row in table] == ["completed", "completed"]
+    assert [row["height_m"] for row in table] == [0.15, 0.2]
+    assert json.loads((out / ensemble.MANIFEST).read_text())["scenario"] == str(scene.resolve())

@@ -20,7 +20,7 @@ def fsi_command(*args, cwd):
     """`fsi ARGS` in a new process that imports the same fsi as this test
     (the installed package, or the checkout under `python -m pytest`)."""
     environment = dict(os.environ, PYTHONPATH=str(Path(fsi.__file__).resolve().parent.parent))
-    return subprocess.run([sys.executable, "-m", "fsi.cli", *args], cwd=cwd, env=environment,
+    return subprocess.run([sys.executable, "-m", "fsi", *args], cwd=cwd, env=environment,
                           capture_output=True, text=True, timeout=600)
 
 
@@ -32,9 +32,9 @@ def listed_names(tmp_path_factory) -> list[str]:
 
 def _names():
     """The names, read at collection from the same listing the CLI prints."""
-    from fsi.run.scene import scenario_entries
-    from fsi.validation import CASES
-    return [*scenario_entries(), *CASES]
+    from fsi.run.registry import scenario_entries
+    from fsi.validation import case_factories
+    return [*scenario_entries(), *case_factories()]
 
 
 def test_the_listing_is_every_scenario_and_case(tmp_path_factory):
@@ -43,11 +43,11 @@ def test_the_listing_is_every_scenario_and_case(tmp_path_factory):
 
 @pytest.mark.parametrize("name", _names())
 def test_every_listed_name_runs_and_restarts_or_is_refused_in_one_line(name, tmp_path):
-    from fsi.validation import CASES, get_case
+    from fsi.validation import case_factories, get_case
     out = tmp_path / "run"
     first = fsi_command("run", name, "--t-end", str(END_TIME_S), "--out", str(out),
                         "--checkpoint-every-steps", "5", cwd=tmp_path)
-    refusal = get_case(name).not_one_run if name in CASES else ""
+    refusal = get_case(name).not_one_run if name in case_factories() else ""
     if refusal:
         assert first.returncode == 2
         lines = first.stderr.strip().splitlines()
@@ -59,7 +59,7 @@ def test_every_listed_name_runs_and_restarts_or_is_refused_in_one_line(name, tmp
     assert first.returncode == 0, first.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
-    assert summary["sim_time_s" if "sim_time_s" in summary else "sim_time"] >= END_TIME_S - 1e-9
+    assert summary["sim_time_s"] >= END_TIME_S - 1e-9
     assert (out / "checkpoint.h5").is_file()
     steps = summary["steps"]
     later = fsi_command("run", name, "--restart", str(out), "--t-end", str(2 * END_TIME_S), cwd=tmp_path)
@@ -67,5 +67,5 @@ def test_every_listed_name_runs_and_restarts_or_is_refused_in_one_line(name, tmp
     assert "continuing" in later.stderr
     continued = json.loads((out / "summary.json").read_text())
     assert continued["status"] == "completed"
-    assert continued["sim_time_s" if "sim_time_s" in continued else "sim_time"] >= 2 * END_TIME_S - 1e-9
+    assert continued["sim_time_s"] >= 2 * END_TIME_S - 1e-9
     assert continued["steps"] > steps

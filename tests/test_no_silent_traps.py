@@ -8,6 +8,7 @@ import pytest
 
 from fsi.cli import main
 from fsi.config import RunControl
+from fsi.run.scene import RunRecord
 from fsi.sph.guards import GuardLimits
 from fsi.system import RunSummary
 from fsi.validation import get_case
@@ -46,7 +47,8 @@ def _dambreak3d_judged(leaked: int, removed: int):
     for time_s, front in ((0.0, 0.1), (end, 0.5)):
         recorder.rows.append({"time_s": time_s, "front_m": front})
     summary = RunSummary(steps=10, sim_time_s=end, wall_s=1.0, removed_fluid=removed, leaked_fluid=leaked)
-    return case.judge(built, recorder, summary)
+    verdict = case.judge(RunRecord(built, summary, {}, {}, None, recorder))
+    return verdict.metrics, verdict.reference, verdict.passed
 
 
 def test_dambreak3d_reports_the_leak_count_as_leaked_and_the_removed_fluid_apart():
@@ -65,7 +67,7 @@ def test_a_run_records_what_its_fluid_stands_for(capsys, tmp_path):
     block = get_case("dambreak2d").build(0.007).fluid_blocks[0]
     filled = block.volume_m3(2)
     assert filled < block.volume_m3(2, filled=False)           # 0.05715 m is 8.16 dp: 8 fit
-    assert summary["notes"]["fluid_volume_m3"] == pytest.approx(filled, rel=1e-6)
+    assert summary["fluid_volume_m3"] == pytest.approx(filled, rel=1e-6)
     with h5py.File(tmp_path / "dambreak2d.h5", "r") as run:
         assert run.attrs["fluid_mass_kg"] == pytest.approx(1000.0 * filled, rel=1e-6)
         assert run.attrs["fluid_particles"] == round(filled / 0.007 ** 2)

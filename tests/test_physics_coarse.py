@@ -15,7 +15,7 @@ def test_coarse_dam_break_front_follows_martin_moyce():
     result = DamBreak2D().run(dp=A / 10, end_time_s=end)
     assert result.status == "completed"
     assert result.metrics["front_error"] < 0.10
-    assert result.notes["removed_fluid"] == 0
+    assert result.removed_fluid == 0
 
 
 def test_coarse_still_water_is_hydrostatic_and_does_not_leak():

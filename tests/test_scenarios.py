@@ -10,7 +10,7 @@ import pytest
 
 from fsi.cli import main
 from fsi.run.io import open_run
-from fsi.run.scene import get_scenario, scenario_entries
+from fsi.run.registry import get_scenario, scenario_entries
 
 SCENARIOS = ["car_park", "lamppost", "breakwater", "harbour", "offshore_platform"]
 
@@ -95,7 +95,8 @@ def test_car_park_cars_collide_and_the_stability_table_is_written(tmp_path):
     dp (18 s against 44): measured, the first contact at 0.4301 s and the cars
     moving at 0.286 / 0.432 / 0.560 s, against 0.4300 and 0.288 / 0.432 /
     0.561 s at the default 5 mm."""
-    from fsi.run.scene import configure, run_scene
+    from fsi.run.runner import run_scene
+    from fsi.run.scene import configure
     entry = get_scenario("car_park")
     coarse = configure(entry, end_time_s=0.6, particle_spacing_m=1.5 * entry.config_type().particle_spacing_m)
     result = run_scene(entry.build(coarse), tmp_path)
@@ -139,5 +140,5 @@ def test_a_scenario_script_runs_as_python_scenarios_name(tmp_path):
     done = subprocess.run([sys.executable, str(root / "scenarios" / "harbour.py"), "--t-end", "0.002",
                            "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert json.loads((tmp_path / "summary.json").read_text())["scenario"] == "harbour"
+    assert json.loads((tmp_path / "summary.json").read_text())["name"] == "harbour"
     assert "max_water_height_on_promenade_m" in done.stdout

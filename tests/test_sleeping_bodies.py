@@ -33,7 +33,7 @@ def test_a_dry_body_is_held_at_rest_and_costs_no_pair_or_coupling_work():
     for _ in range(50):
         simulation.step()
     assert not simulation.coupling.awake[0] and math.isnan(simulation.coupling.woken_at_s[0])
-    state = simulation.coupling.body_states()[0]
+    state = simulation.coupling.states[0]
     np.testing.assert_array_equal(state.position_m, start.position_m)
     np.testing.assert_array_equal(state.linear_velocity_m_s, 0.0)
     on_box = simulation.state.kind == ParticleKind.BODY_BOUNDARY
@@ -50,7 +50,7 @@ def test_the_water_wakes_the_body_and_moves_it():
     simulation.run(RunControl(end_time_s=0.8))
     woke = simulation.coupling.woken_at_s[0]
     assert 0.2 < woke < 0.6
-    state = simulation.coupling.body_states()[0]
+    state = simulation.coupling.states[0]
     assert state.position_m[0] > simulation.coupling.specs[0].initial_state.position_m[0] + 0.5 * DP
 
 
@@ -60,7 +60,7 @@ def test_a_body_wet_from_the_start_runs_as_if_it_had_never_slept():
     for asleep in (True, False):
         simulation = dam_break_towards_a_box(asleep, box_x_m=0.15, column_m=(0.3, 0.3))
         simulation.run(RunControl(end_time_s=0.05))
-        runs.append((simulation.coupling.body_states()[0], simulation.state.position.copy()))
+        runs.append((simulation.coupling.states[0], simulation.state.position.copy()))
     assert runs[0][0].position_m.tolist() == runs[1][0].position_m.tolist()
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
 
@@ -118,7 +118,7 @@ def test_pybullet_holds_an_asleep_body_static_and_releases_it():
 
 
 class _BackendWithoutHolding:
-    """The adapter protocol only (no set_held), over the built-in backend."""
+    """A backend with all of RigidBodyAdapter but set_held, over the built-in one."""
 
     name = "plain"
 
@@ -134,18 +134,15 @@ class _BackendWithoutHolding:
         return getattr(self._inner, attribute)
 
 
-def test_a_backend_without_set_held_is_made_to_hold_the_body():
+def test_a_backend_without_a_capability_of_the_protocol_is_refused_naming_it():
+    """Holding asleep bodies is part of the protocol, not found by hasattr:
+    a backend that lacks it is refused before the run, by name."""
     p = SPHParameters(dim=2, particle_spacing_m=DP, sound_speed_m_s=dam_break_sound_speed(0.3))
     builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, 0.3)).add_tank((0, 0, 0), (1.2, 0, 0.5))
     builder.add_body("box", box_prism(0.1, 0.1, (0.9, 0.0, 0.05 + 0.5 * DP)), density_kg_m3=800.0,
                      asleep_until_wet=True)
-    simulation = Simulation(builder.build("box"), adapter=_BackendWithoutHolding())
-    assert not hasattr(simulation.coupling.adapter, "set_held")
-    for _ in range(30):
-        simulation.step()
-    state = simulation.coupling.body_states()[0]
-    np.testing.assert_array_equal(state.position_m, simulation.coupling.specs[0].initial_state.position_m)
-    np.testing.assert_array_equal(state.linear_velocity_m_s, 0.0)
+    with pytest.raises(ConfigError, match="'plain' does not implement .*RigidBodyAdapter: it lacks set_held$"):
+        Simulation(builder.build("box"), adapter=_BackendWithoutHolding())
 
 
 def test_an_awake_body_within_the_support_wakes_an_asleep_one_and_only_that_one():

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from importlib.metadata import entry_points
 
-from fsi.bodies.types import RigidBodyAdapter
+from fsi.bodies.types import RigidBodyAdapter, require_protocol
 from fsi.config import ConfigError
 
 DEFAULT_BACKEND = "builtin"
@@ -27,6 +27,19 @@ def make_adapter(name: str, gravity_m_s2=(0.0, 0.0, -9.81), **options) -> RigidB
     except ImportError as error:
         raise ConfigError(f"backend {name!r} cannot be used: {error}") from None
     adapter = factory(gravity_m_s2=gravity_m_s2, **options)
-    if not isinstance(adapter, RigidBodyAdapter):
-        raise ConfigError(f"backend {name!r} does not implement fsi.bodies.types.RigidBodyAdapter")
+    require_protocol(adapter)
     return adapter
+
+
+def check_backend(name: str) -> None:
+    """Refuse, before any compute, a backend name that is unknown or whose
+    library is not installed, without making one (a PyBullet backend opens
+    a physics client)."""
+    backends = available_backends()
+    if name not in backends:
+        raise ConfigError(f"unknown rigid-body backend {name!r}; available: {', '.join(sorted(backends)) or 'none'}"
+                          " (is fsi installed with pip?)")
+    try:
+        backends[name].load()
+    except ImportError as error:
+        raise ConfigError(f"backend {name!r} cannot be used: {error}") from None

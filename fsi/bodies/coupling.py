@@ -17,14 +17,19 @@ is put back on the body exactly,
 with r_k^body its offset from the centre of mass at t = 0, so positions never
 drift. Groups with a prescribed motion follow the same kinematics.
 
+Each step the system makes the two calls, in this order:
+    coupling.advance(state, rates, dt)    wrenches summed and applied, the backend
+                                          stepped, every body state read once
+    coupling.place_boundaries(state, t)   the particles placed from those states
+and everything else that needs a body's state in the step (the guards, the
+samplers, the output, checkpoints) reads `coupling.states`, never the backend.
+
 A body asleep until wet (RigidBodySpec.asleep_until_wet) costs nothing while
-dry: the pair loop treats its particles as dry wall and it gets no wrench.
-A backend with set_held (both of ours) keeps it still, skipping its
-integration and its contact tests against the static geometry; any other
-backend is given its weight's opposite and has it put back at its pose after
-each step. It wakes, for good, once a fluid particle is in a cell next to one
-of its particles or an awake body's particles come within a kernel support
-of its bounding box.
+dry: the pair loop treats its particles as dry wall, it gets no wrench, and
+the backend holds it (set_held: no integration, no contact tests against the
+static geometry). It wakes, for good, once a fluid particle is in a cell next
+to one of its particles or an awake body's particles come within a kernel
+support of its bounding box.
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fsi.bodies.types import BodyState, RigidBodyAdapter, Wrench
+from fsi.bodies.types import BodyState, RigidBodyAdapter, Wrench, require_protocol
 from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.bodies.rotation import to_matrix
 
@@ -147,6 +152,8 @@ class BodyCoupling:
         self.adapter = adapter
         if self.specs and adapter is None:
             raise ValueError("a case with free bodies needs a rigid-body adapter")
+        if adapter is not None:
+            require_protocol(adapter)
         for spec in self.specs:
             adapter.add_body(spec)
         for name, geometry in case.statics:
@@ -166,14 +173,18 @@ class BodyCoupling:
         self.awake = np.array([not s.asleep_until_wet for s in self.specs], dtype=bool)
         #: (B,) s, simulated time each body woke (0 for bodies awake from the start, NaN while asleep)
         self.woken_at_s = np.where(self.awake, 0.0, math.nan)
-        self._gravity = np.asarray(case.parameters.gravity_m_s2, dtype=float)
         self._hold_asleep()
+        #: every body's state [BodyState, world frame] at the end of the last
+        #: step, read from the backend once a step (advance) and at the start
+        self.states: list[BodyState] = self._read_states()
 
     def _hold_asleep(self) -> None:
-        """Tell a backend that can skip held bodies (set_held) which ones sleep."""
-        if hasattr(self.adapter, "set_held"):
-            for i in range(self.body_count):
-                self.adapter.set_held(i, not self.awake[i])
+        """Tell the backend which bodies sleep (it neither integrates nor tests them)."""
+        for i in range(self.body_count):
+            self.adapter.set_held(i, not self.awake[i])
+
+    def _read_states(self) -> list[BodyState]:
+        return [self.adapter.state(i) for i in range(self.body_count)]
 
     def _group_members(self, state: ParticleState) -> dict[tuple[int, int], np.ndarray]:
         """(kind, group) -> particle indices; rebuilt only when the particles
@@ -191,9 +202,6 @@ class BodyCoupling:
     @property
     def body_count(self) -> int:
         return len(self.specs)
-
-    def body_states(self) -> list[BodyState]:
-        return [self.adapter.state(i) for i in range(self.body_count)]
 
     # -- checkpoints --------------------------------------------------------------
     def save_state(self) -> dict[str, np.ndarray]:
@@ -216,31 +224,27 @@ class BodyCoupling:
             kind, index = key.decode().split(":")
             self._orientation[(kind, int(index))] = np.array(orientation)
         self._indexed = None
+        if self.adapter is not None:
+            self.states = self._read_states()      # the backend's, as the checkpoint put them back
 
-    # -- fluid forces to the solids --------------------------------------------
-    def send_forces(self, state: ParticleState, rates, dt: float) -> None:
-        """Eq. 14 wrenches (fluid + DBC contact, from fsi.sph.rates.Rates) to the
-        backend, then the backend's step over dt."""
+    # -- fluid forces to the solids, and the solids' step ------------------------
+    def advance(self, state: ParticleState, rates, dt: float) -> None:
+        """The bodies' step, once: Eq. 14 wrenches (fluid + DBC contact, from
+        fsi.sph.rates.Rates, about the centres of the states at the step's
+        start) applied to the awake bodies, the backend stepped over dt, and
+        every body's state read back into `states`."""
         if not self.body_count:
             return
         if self.awake.any():
-            centres = np.array([s.position_m for s in self.body_states()])
+            centres = np.array([s.position_m for s in self.states])
             self.last_forces, self.last_torques = fluid_wrenches(state, rates.acceleration, centres)
             self.last_contact_forces, self.last_contact_torques = fluid_wrenches(state, rates.contact_acceleration,
                                                                                  centres)
-        # asleep bodies: a backend with set_held keeps them; any other is given
-        # their weight's opposite and has them put back after its step
-        hold_here = not hasattr(self.adapter, "set_held")
-        for i, spec in enumerate(self.specs):
-            if self.awake[i]:
-                self.adapter.apply_wrench(i, Wrench(self.last_forces[i] + self.last_contact_forces[i],
-                                                    self.last_torques[i] + self.last_contact_torques[i]))
-            elif hold_here:
-                self.adapter.apply_wrench(i, Wrench(-spec.mass.mass_kg * self._gravity, np.zeros(3)))
+        for i in np.flatnonzero(self.awake):
+            self.adapter.apply_wrench(int(i), Wrench(self.last_forces[i] + self.last_contact_forces[i],
+                                                     self.last_torques[i] + self.last_contact_torques[i]))
         self.adapter.step(dt)
-        if hold_here:
-            for i in np.flatnonzero(~self.awake):
-                self.adapter.set_state(int(i), self.specs[i].initial_state)
+        self.states = self._read_states()
 
     def wake_bodies(self, state: ParticleState, cells, support_m: float, time_s: float) -> list[int]:
         """Wake the asleep bodies that fluid or an awake body has reached; returns their indices."""
@@ -266,14 +270,14 @@ class BodyCoupling:
 
     # -- solid states to the fluid ---------------------------------------------
     def place_boundaries(self, state: ParticleState, time_s: float) -> None:
-        """Eq. 15: body particles at the backend's current poses, prescribed
-        groups at their pose for time t."""
+        """Eq. 15: body particles at the poses of `states`, prescribed groups
+        at their pose for time t."""
         members = self._group_members(state)
         none = np.zeros(0, dtype=np.int64)
         for group, motion in self.motions.items():
             self._place(state, members.get((int(ParticleKind.MOVING_BOUNDARY), group), none), ("motion", group),
                         np.asarray(motion.reference_point_m, dtype=float), motion.state(time_s))
-        for i, body in enumerate(self.body_states()):
+        for i, body in enumerate(self.states):
             if not self.awake[i]:
                 continue         # held where it was placed
             self._place(state, members.get((int(ParticleKind.BODY_BOUNDARY), i), none), ("body", i),

@@ -191,3 +191,29 @@ class RigidBodyAdapter(Protocol):
 
     def set_state(self, body: int, state: BodyState) -> None:
         """Overwrite a body's state (restarts, tests)."""
+
+    def set_held(self, body: int, held: bool) -> None:
+        """Hold a body where set_state put it (held=True: no integration, no
+        contact tests against the static geometry) or release it: the
+        coupling holds bodies that sleep until the water reaches them."""
+
+    def save_state(self) -> dict[str, np.ndarray]:
+        """Everything a restart needs to continue every body's motion (arrays
+        by name; a backend whose integrator keeps more than BodyState, e.g.
+        half-step momenta, keeps that too)."""
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Put back what save_state gave, into a backend with the same bodies."""
+
+
+#: what RigidBodyAdapter asks of a backend, by name
+PROTOCOL_MEMBERS = ("name", "body_count", "add_body", "add_static", "apply_wrench", "step", "state", "set_state",
+                    "set_held", "save_state", "load_state")
+
+
+def require_protocol(adapter) -> None:
+    """A ConfigError naming what a backend lacks of RigidBodyAdapter."""
+    missing = [member for member in PROTOCOL_MEMBERS if not hasattr(adapter, member)]
+    if missing:
+        raise ConfigError(f"backend {getattr(adapter, 'name', type(adapter).__name__)!r} does not implement "
+                          f"fsi.bodies.types.RigidBodyAdapter: it lacks {', '.join(missing)}")

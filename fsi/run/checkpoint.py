@@ -8,9 +8,9 @@ synced, renamed; a kill mid-write leaves the previous checkpoint whole)
                      simulation (JSON: time_s, step_count, counters, next frame
                      time, the integrator's step count)
   /particles/NAME    every ParticleState array, in the run's present row order
-  /bodies/NAME       the backend's own state (`save_state()`): exact for the
-                     built-in backend; for a backend without one, each body's
-                     BodyState, which it is reset to
+  /bodies/NAME       the backend's own state (RigidBodyAdapter.save_state):
+                     the built-in backend's half-step momenta, PyBullet's
+                     body states
   /coupling/NAME     the last fluid and contact wrenches, the pose each rigid
                      group's particles were last placed at
   /observers         the instruments' and recorders' rows so far (pickled:
@@ -32,13 +32,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fsi.bodies.types import BodyState
 from fsi.config import ConfigError
 from fsi.sph.particles import FIELD_DTYPES, ParticleState
 
 FILE_NAME = "checkpoint.h5"
 FORMAT = 1
-BODY_STATE_FIELDS = tuple(f.name for f in fields(BodyState))
 
 
 @dataclass(frozen=True)
@@ -112,13 +110,7 @@ def save(path: Path, simulation, run: dict, observer_states: list) -> None:
 
 def _adapter_state(simulation) -> dict[str, np.ndarray]:
     adapter = simulation.coupling.adapter
-    if adapter is None:
-        return {}
-    if hasattr(adapter, "save_state"):
-        return {"exact": np.array(True), **adapter.save_state()}
-    states = simulation.coupling.body_states()
-    return {"exact": np.array(False),
-            **{f"state_{key}": np.array([getattr(s, key) for s in states]) for key in BODY_STATE_FIELDS}}
+    return {} if adapter is None else adapter.save_state()
 
 
 @dataclass
@@ -172,12 +164,8 @@ def restore(simulation, checkpoint: Checkpoint, observers=()) -> None:
     adapter = simulation.coupling.adapter
     bodies = dict(checkpoint.bodies)
     if adapter is not None and bodies:
-        exact = bool(bodies.pop("exact"))
-        if exact and hasattr(adapter, "load_state"):
-            adapter.load_state(bodies)
-        else:
-            for i in range(adapter.body_count):
-                adapter.set_state(i, BodyState(**{key: bodies[f"state_{key}"][i] for key in BODY_STATE_FIELDS}))
+        bodies.pop("exact", None)           # written by earlier versions
+        adapter.load_state(bodies)
     simulation.coupling.load_state(checkpoint.coupling)
     simulation.restore_pair_list(checkpoint.pair_list)
     for observer, state in zip(observers, checkpoint.observer_states):

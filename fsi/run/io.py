@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from enum import Enum
 from importlib.metadata import PackageNotFoundError, version
@@ -57,25 +58,35 @@ def _versions() -> dict:
     return result
 
 
-def _jsonable(value):
+def jsonable(value):
+    """A value as JSON can hold it: enums by value, dataclasses as dicts,
+    numpy scalars and arrays as numbers and lists, and a float that is not
+    finite as None (JSON has no NaN)."""
     if isinstance(value, Enum):
         return value.value
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {k: _jsonable(v) for k, v in dataclasses.asdict(value).items()}
+        return {k: jsonable(v) for k, v in dataclasses.asdict(value).items()}
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return jsonable(value.tolist())
+    if isinstance(value, (np.floating, np.integer)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
+
+
+def json_text(value, indent: int | None = None) -> str:
+    """The one JSON writer of run results, configs and tables."""
+    return json.dumps(jsonable(value), indent=indent)
 
 
 def parameters_json(parameters) -> str:
     """A frozen dataclass (parameters, a scenario config) as JSON."""
-    return json.dumps(_jsonable(parameters))
+    return json_text(parameters)
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
@@ -213,7 +224,7 @@ class RunWriter:
         coupling = simulation.coupling
         if not coupling.body_count:
             return
-        states = coupling.body_states()
+        states = coupling.states
         self.append_series("/bodies", {
             "time_s": simulation.time_s,
             "position_m": [b.position_m for b in states],

@@ -272,3 +272,33 @@ class BodyGaps:
                 f"{self.name}_body_pairs_in_contact": len(self.contacts(series)),
                 f"{self.name}_bodies_touching_walls": int(np.count_nonzero(
                     np.min(series["wall_gap_m"], axis=0) <= self.contact_gap_dp * self._dp))}
+
+
+class Recorder:
+    """Observer that samples `measure(simulation) -> dict` every `interval_s`
+    of simulated time (and at t = 0): a validation case's time series."""
+
+    def __init__(self, measure, interval_s: float):
+        self.measure = measure
+        self.interval_s = interval_s
+        self.rows: list[dict] = []
+        self._next = 0.0
+
+    def __call__(self, simulation) -> None:
+        if simulation.time_s >= self._next - 1e-12:
+            row = {"time_s": simulation.time_s}
+            row.update(self.measure(simulation))
+            self.rows.append(row)
+            self._next += self.interval_s
+
+    def checkpoint_state(self) -> dict:
+        return {"rows": self.rows, "next": self._next}
+
+    def restore_state(self, state: dict) -> None:
+        self.rows, self._next = state["rows"], state["next"]
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([row[name] for row in self.rows])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {name: self.column(name) for name in self.rows[0]} if self.rows else {}

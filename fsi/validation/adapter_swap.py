@@ -27,11 +27,12 @@ import numpy as np
 
 from fsi.bodies.types import DegreesOfFreedom
 from fsi.build.case import Case, CaseBuilder
-from fsi.config import RunControl, dam_break_sound_speed
+from fsi.config import GuardLimits, dam_break_sound_speed
 from fsi.build.geometry import box_prism
 from fsi.bodies.rotation import angle_between
-from fsi.system import Simulation
-from fsi.validation.common import Recorder, ValidationCase, ValidationResult, case_parameters
+from fsi.run.runner import RunResult, run_scene
+from fsi.run.scene import Scene
+from fsi.validation.common import Recorder, ValidationCase, case_parameters
 from fsi.validation.floating_box2d import FloatingBox2D, FloatingBox2DConfig
 
 
@@ -94,17 +95,16 @@ class AdapterSwap(ValidationCase):
         return builder.build("adapter_swap_contact")
 
     def _trajectories(self, case: Case, backend: str, end_time_s: float, progress: bool):
-        """(times, positions (T, B, 3), orientations (T, B, 4), summary) on one backend."""
-        simulation = Simulation(case, adapter=backend)
-
+        """(times, positions (T, B, 3), orientations (T, B, 4), result) on one backend."""
         def measure(sim):
-            states = sim.coupling.body_states()
+            states = sim.coupling.states
             return {"position": [s.position_m for s in states], "orientation": [s.orientation_wxyz for s in states]}
 
         recorder = Recorder(measure, self.config.sample_interval_s)
-        recorder(simulation)
-        summary = simulation.run(RunControl(end_time_s=end_time_s, progress_bar=progress), observers=[recorder])
-        return recorder.column("time_s"), recorder.column("position"), recorder.column("orientation"), summary
+        scene = Scene(name=case.name, case=case, config=self.config, end_time_s=end_time_s, output_interval_s=None,
+                      sample_interval_s=math.inf, guards=GuardLimits(), recorder=recorder)
+        result = run_scene(scene, adapter=backend, progress=progress)
+        return recorder.column("time_s"), recorder.column("position"), recorder.column("orientation"), result
 
     @staticmethod
     def _compare(a, b, size):
@@ -126,8 +126,7 @@ class AdapterSwap(ValidationCase):
         agree_until = float(common[-1]) if not len(apart) else float(common[max(apart[0] - 1, 0)])
         return float(worst.max()), angle, agree_until
 
-    def run(self, dp=None, end_time_s=None, writer=None, output_interval_s=None, progress=False,
-            plot_path=None, case=None, adapter=None) -> ValidationResult:
+    def run(self, dp=None, end_time_s=None, progress=False, plot_path=None, adapter=None) -> RunResult:
         c = self.config
         dp = dp if dp is not None else self.default_dp()
         floating = [self._trajectories(self.build_floating(dp), b, c.floating_end_time_s, progress) for b in c.backends]
@@ -146,10 +145,11 @@ class AdapterSwap(ValidationCase):
         if plot_path is not None:
             self._plot(contact, Path(plot_path))
         status = "completed" if all(s.status == "completed" for s in summaries) else \
-            "; ".join(s.blow_up or s.status for s in summaries if s.status != "completed")
-        return ValidationResult(
-            case=self.name, dp=dp, dim=2, particles=particles, steps=sum(s.steps for s in summaries),
-            sim_time=contact_end, wall_s=sum(s.wall_s for s in summaries), metrics=metrics,
+            "; ".join(s.status for s in summaries if s.status != "completed")
+        return RunResult(
+            name=self.name, dp=dp, dim=2, particles=particles, steps=sum(s.steps for s in summaries),
+            sim_time_s=contact_end, wall_s=sum(s.wall_s for s in summaries), metrics=metrics,
+            removed_fluid=sum(s.removed_fluid for s in summaries), leaked_fluid=sum(s.leaked_fluid for s in summaries),
             reference={"swap_position_diff": "<= 0.05 (no contact)",
                        "swap_position_diff_contact": "measured; contact can be chaotic"},
             passed=status == "completed" and free_diff <= 0.05, status=status,

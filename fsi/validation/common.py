@@ -1,19 +1,18 @@
-"""Shared pieces of the validation cases: reference data, the result record,
-and the run loop that records time series."""
+"""Shared pieces of the validation cases: reference data, the case as a
+scene with a recorder and a judge, and the series arithmetic of judges."""
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
 
 from fsi.build.case import Case
-from fsi.run.checkpoint import Checkpointer, restore
-from fsi.config import RunControl, SPHParameters
-from fsi.system import RunSummary, Simulation
+from fsi.config import GuardLimits, SPHParameters
+from fsi.run.measurements import Recorder
+from fsi.run.runner import RunResult, run_scene
+from fsi.run.scene import RunRecord, Scene, Verdict
 
 
 def case_parameters(scheme: dict, **case_values) -> SPHParameters:
@@ -32,64 +31,10 @@ def reference_table(filename: str) -> tuple[list[str], np.ndarray]:
     return names, data
 
 
-@dataclass
-class ValidationResult:
-    case: str
-    dp: float
-    dim: int
-    particles: int
-    steps: int
-    sim_time: float
-    wall_s: float
-    metrics: dict
-    reference: dict
-    passed: bool
-    status: str = "completed"
-    notes: dict = field(default_factory=dict)
-
-    def to_json(self) -> str:
-        def clean(value):
-            if isinstance(value, float) and not math.isfinite(value):
-                return None
-            if isinstance(value, (np.floating, np.integer)):
-                return value.item()
-            if isinstance(value, dict):
-                return {k: clean(v) for k, v in value.items()}
-            if isinstance(value, (list, tuple)):
-                return [clean(v) for v in value]
-            return value
-        return json.dumps(clean(self.__dict__))
-
-
-class Recorder:
-    """Observer that samples `measure(simulation) -> dict` every `interval_s`
-    of simulated time (and at t = 0)."""
-
-    def __init__(self, measure, interval_s: float):
-        self.measure = measure
-        self.interval_s = interval_s
-        self.rows: list[dict] = []
-        self._next = 0.0
-
-    def __call__(self, simulation: Simulation) -> None:
-        if simulation.time_s >= self._next - 1e-12:
-            row = {"time_s": simulation.time_s}
-            row.update(self.measure(simulation))
-            self.rows.append(row)
-            self._next += self.interval_s
-
-    def checkpoint_state(self) -> dict:
-        return {"rows": self.rows, "next": self._next}
-
-    def restore_state(self, state: dict) -> None:
-        self.rows, self._next = state["rows"], state["next"]
-
-    def column(self, name: str) -> np.ndarray:
-        return np.array([row[name] for row in self.rows])
-
-
 class ValidationCase:
-    """One case: how to build it, how long to run, what to record and how to judge it."""
+    """One case: how to build it, how long to run, what to record and how to
+    judge it. `scene()` makes it a Scene with a recorder and a judge, which
+    the one runner (fsi.run.runner) runs like any other."""
 
     name = ""
     dim = 2
@@ -121,54 +66,34 @@ class ValidationCase:
     def recorder(self, case: Case) -> Recorder:
         raise NotImplementedError
 
-    def judge(self, case: Case, recorder: Recorder, summary: RunSummary) -> tuple[dict, dict, bool]:
-        """(metrics, reference, passed)."""
+    def judge(self, record: RunRecord) -> Verdict:
         raise NotImplementedError
 
     def plot(self, case: Case, recorder: Recorder, path: Path) -> None:
         raise NotImplementedError
 
-    def run(self, dp: float | None = None, end_time_s: float | None = None, writer=None,
-            output_interval_s: float | None = None, progress: bool = False,
-            plot_path: Path | None = None, case: Case | None = None,
-            adapter: str | None = None, checkpoints=None, run_dir: Path | None = None,
-            run_identity: dict | None = None, restart=None) -> ValidationResult:
-        """Build (or take the given `case`), run, record and judge; `adapter`
-        names the rigid-body backend for cases with bodies (default builtin).
-        checkpoints (a CheckpointPolicy), with run_dir and run_identity (what
-        a restart rebuilds from), writes checkpoints; restart continues from one."""
-        if case is None:
-            case = self.build(dp if dp is not None else self.default_dp())
-        dp = case.parameters.particle_spacing_m
-        # at the start: leaving fluid is removed
-        particles = case.state.count if restart is None else restart.run["particles"]
-        fluid_at_start = {"fluid_mass_kg": case.fluid_mass_kg, "fluid_volume_m3": case.fluid_volume_m3}
-        simulation = Simulation(case, adapter=adapter if case.bodies else None)
-        recorder = self.recorder(case)
-        if restart is None:
-            recorder(simulation)
-        else:
-            restore(simulation, restart, observers=[recorder])
-        checkpointer = None
-        if checkpoints is not None and run_dir is not None:
-            checkpointer = Checkpointer(run_dir, checkpoints, run_identity or {}, observers=[recorder])
-        control = RunControl(end_time_s=end_time_s or self.end_time_s(),
-                             output_interval_s=output_interval_s, progress_bar=progress)
-        summary = simulation.run(control, observers=[recorder], writer=writer, checkpointer=checkpointer)
-        if writer is not None:
-            writer.write_series(self.name, {k: recorder.column(k) for k in recorder.rows[0]})
-            writer.close(summary)
-        metrics, reference, passed = self.judge(case, recorder, summary)
+    def scene(self, dp: float | None = None, end_time_s: float | None = None,
+              output_interval_s: float | None = None) -> Scene:
+        """The case as a Scene: built at dp (default: the case's), run to
+        end_time_s (the case's), its recorder sampled and its judge called
+        on the finished run. Validation cases run with the default guards:
+        a fluid particle leaving the density band stops the run."""
+        case = self.build(dp if dp is not None else self.default_dp())
+        return Scene(name=self.name, case=case, config=getattr(self, "config", None),
+                     end_time_s=end_time_s or self.end_time_s(), output_interval_s=output_interval_s,
+                     sample_interval_s=math.inf, guards=GuardLimits(), recorder=self.recorder(case),
+                     judge=self.judge)
+
+    def run(self, dp: float | None = None, end_time_s: float | None = None, progress: bool = False,
+            plot_path: Path | None = None, adapter: str | None = None) -> RunResult:
+        """Build, run in memory, record and judge; `adapter` names the
+        rigid-body backend for cases with bodies (default builtin);
+        plot_path: a PNG of the run against the data."""
+        scene = self.scene(dp, end_time_s)
+        result = run_scene(scene, adapter=adapter, progress=progress)
         if plot_path is not None:
-            self.plot(case, recorder, Path(plot_path))
-        return ValidationResult(
-            case=self.name, dp=dp, dim=case.parameters.dim, particles=particles,
-            steps=summary.steps, sim_time=summary.sim_time_s, wall_s=summary.wall_s,
-            metrics=metrics, reference=reference,
-            passed=bool(passed and summary.status == "completed"),
-            status=summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}",
-            notes={"removed_fluid": summary.removed_fluid, "leaked_fluid": summary.leaked_fluid, **fluid_at_start,
-                   "timings_s": simulation.timings.as_dict()})
+            self.plot(scene.case, scene.recorder, Path(plot_path))
+        return result
 
 
 def mean_relative_error(simulated: np.ndarray, expected: np.ndarray) -> float:

@@ -21,7 +21,9 @@ import numpy as np
 from fsi.build.case import Case, CaseBuilder
 from fsi.build.geometry import cylinder_prism
 from fsi.system import RunSummary
-from fsi.validation.common import Recorder, ValidationCase, ValidationResult, case_parameters, reference_table
+from fsi.run.scene import RunRecord, Verdict
+from fsi.run.runner import RunResult
+from fsi.validation.common import Recorder, ValidationCase, case_parameters, reference_table
 
 
 @dataclass(frozen=True)
@@ -81,37 +83,37 @@ class CylinderEntry(ValidationCase):
         start = case.bodies[0].initial_state.position_m[2]
 
         def measure(simulation):
-            body = simulation.coupling.body_states()[0]
+            body = simulation.coupling.states[0]
             return {"penetration": float((start - body.position_m[2]) / self.config.diameter_m),
                     "velocity_z_m_s": float(body.linear_velocity_m_s[2])}
         return Recorder(measure, interval_s=0.001)
 
-    def run(self, dp=None, end_time_s=None, writer=None, output_interval_s=None, progress=False,
-            plot_path=None, case=None, adapter=None) -> ValidationResult:
+    def run(self, dp=None, end_time_s=None, progress=False, plot_path=None, adapter=None) -> RunResult:
         """One run per density; the result combines them."""
         dp = dp if dp is not None else self.default_dp()
         runs = {}
         for density in self.config.densities_kg_m3:
             sub = _SingleDensity(self, density)
-            runs[density] = (sub, sub.run(dp=dp, end_time_s=end_time_s, progress=progress, adapter=adapter,
-                                          writer=writer if density == self.config.densities_kg_m3[0] else None,
-                                          output_interval_s=output_interval_s))
+            runs[density] = (sub, sub.run(dp=dp, end_time_s=end_time_s, progress=progress, adapter=adapter))
         errors = {f"depth_error_rho{d:g}": r.metrics["depth_error"] for d, (_, r) in runs.items()}
         data_checks = {f"data_speed_over_free_fall_rho{d:g}": self.data_speed_over_free_fall(d) for d in runs}
         worst = max(errors.values(), key=lambda e: e if math.isfinite(e) else math.inf)
         results = [r for _, r in runs.values()]
         if plot_path is not None:
             self._plot(runs, Path(plot_path), dp)
-        return ValidationResult(
-            case=self.name, dp=dp, dim=2, particles=sum(r.particles for r in results),
-            steps=sum(r.steps for r in results), sim_time=results[0].sim_time,
-            wall_s=sum(r.wall_s for r in results), metrics={"depth_error": worst, **errors, **data_checks},
+        kept = ("removed_fluid", "leaked_fluid", "fluid_mass_kg", "fluid_volume_m3", "timings_s")
+        return RunResult(
+            name=self.name, status="; ".join(sorted({r.status for r in results})),
+            particles=sum(r.particles for r in results), steps=sum(r.steps for r in results),
+            sim_time_s=results[0].sim_time_s, wall_s=sum(r.wall_s for r in results), dp=dp, dim=2,
+            removed_fluid=sum(r.removed_fluid for r in results), excluded_fluid=sum(r.excluded_fluid for r in results),
+            leaked_fluid=sum(r.leaked_fluid for r in results),
+            metrics={"depth_error": worst, **errors, **data_checks},
             reference={"depth_error": "<= 0.10 (Greenhow & Lin 1983), worst of the densities",
                        **{name: "reported only: <= 1 for any body entering water (the data's own check)"
                           for name in data_checks}},
             passed=all(r.passed for r in results) and worst <= 0.10,
-            status="; ".join(sorted({r.status for r in results})),
-            notes={d: r.notes for d, (_, r) in runs.items()})
+            notes={d: {k: getattr(r, k) for k in kept} for d, (_, r) in runs.items()})
 
     def data_speed_over_free_fall(self, density: float) -> float:
         """The experiment's own check: the largest mean sinking speed between
@@ -170,11 +172,12 @@ class _SingleDensity(ValidationCase):
         self.last_recorder = self.parent.recorder(case)
         return self.last_recorder
 
-    def judge(self, case, recorder, summary: RunSummary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         _, data = reference_table(DATA[self.density])
         scale = math.sqrt(self.parent.config.gravity_m_s2 / self.parent.config.diameter_m)
         t_star = recorder.column("time_s") * scale
         covered = data[:, 0] <= t_star[-1] + 1e-9
         simulated = np.interp(data[covered, 0], t_star, recorder.column("penetration"))
         error = float(np.sqrt(np.mean((simulated - data[covered, 1]) ** 2))) if covered.all() else float("nan")
-        return {"depth_error": error}, {}, error <= 0.10
+        return Verdict({"depth_error": error}, {}, error <= 0.10)

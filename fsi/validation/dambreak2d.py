@@ -18,6 +18,7 @@ import numpy as np
 
 from fsi.build.case import Case, CaseBuilder
 from fsi.config import dam_break_sound_speed
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
 
 
@@ -100,7 +101,8 @@ class DamBreak2D(ValidationCase):
         sim_height = recorder.column("column_height_m") / column_height
         return t, front, height, front_t, height_t, sim_front, sim_height
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         t, front, height, front_t, height_t, sim_front, sim_height = self._curves(case, recorder)
         front_ok = front_t <= t[-1]
         height_ok = height_t <= t[-1]
@@ -112,7 +114,7 @@ class DamBreak2D(ValidationCase):
         reference = {"front_error": "<= 0.10 (Martin & Moyce 1952, Table 2)",
                      "height_error": "<= 0.10 (Martin & Moyce 1952, Table 6)"}
         passed = front_error <= 0.10 and height_error <= 0.10
-        return metrics, reference, passed
+        return Verdict(metrics, reference, passed)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib

@@ -22,6 +22,7 @@ import numpy as np
 
 from fsi.build.case import Case, CaseBuilder
 from fsi.config import dam_break_sound_speed
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters, mean_relative_error, reference_table
 
 
@@ -90,7 +91,8 @@ class DamBreak3D(ValidationCase):
         t = recorder.column("time_s") * math.sqrt(2 * self.config.gravity_m_s2 / a)
         return t, recorder.column("front_m") / a, front
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         t, z, front = self._front(case, recorder)
         usable = front[:, 0] <= t[-1]
         error = mean_relative_error(np.interp(front[usable, 0], t, z), front[usable, 1]) if usable.all() else float("nan")
@@ -99,7 +101,7 @@ class DamBreak3D(ValidationCase):
         reference = {"front_error": "<= 0.15 (Martin & Moyce 1952 Table 2, coarse 3D)", "leaked": "0",
                      "removed_fluid": "0"}
         passed = error <= 0.15 and summary.leaked_fluid == 0 and summary.removed_fluid == 0
-        return metrics, reference, passed
+        return Verdict(metrics, reference, passed)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib

@@ -34,6 +34,7 @@ from fsi.build.geometry import box_prism
 from fsi.run.measurements import SurfaceGauges
 from fsi.sph.neighbors import CellList
 from fsi.validation.potential_flow import FloatingBox, Tank, TankModes, tank_modes
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters
 
 
@@ -98,7 +99,7 @@ class FloatingBox2D(ValidationCase):
         def measure(simulation):
             cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
             level = float(np.mean(gauges.sample(simulation, cells)["elevation_m"]))
-            body = simulation.coupling.body_states()[0]
+            body = simulation.coupling.states[0]
             return {"water_level_m": level, "box_z_m": float(body.position_m[2]),
                     "box_vz_m_s": float(body.linear_velocity_m_s[2]),
                     "fluid_force_z_n_per_m": float(simulation.coupling.last_forces[0, 2])}
@@ -124,7 +125,8 @@ class FloatingBox2D(ValidationCase):
                           relative_density=c.box_density_kg_m3 / 1000.0)
         return tank_modes(tank, grid_spacing_m=0.05 * c.box_height_m, box=box)
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         c = self.config
         t = recorder.column("time_s")
         window = t >= t[-1] - c.judge_window_s
@@ -144,7 +146,7 @@ class FloatingBox2D(ValidationCase):
         reference = {"draft_error": "<= 0.03", "draft_m": expected_draft,
                      "heave_period_s": f"{expected_period:.3f} (linear potential flow, the box in this tank; "
                                        f"the release's share of the motion by mode: {_shares(modes)}; reported only)"}
-        return metrics, reference, metrics["draft_error"] <= 0.03
+        return Verdict(metrics, reference, metrics["draft_error"] <= 0.03)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib

@@ -18,6 +18,7 @@ import numpy as np
 from fsi.build.case import Case, CaseBuilder
 from fsi.config import dam_break_sound_speed
 from fsi.sph.terms.eos import pressure
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters
 
 
@@ -101,7 +102,8 @@ class Hydrostatic(ValidationCase):
 
         return Recorder(measure, interval_s=0.05)
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         t = recorder.column("time_s")
         window = t >= t[-1] - self.config.judge_window_s
         metrics = {"pressure_error": float(np.mean(recorder.column("pressure_error")[window])),
@@ -109,7 +111,7 @@ class Hydrostatic(ValidationCase):
                    "max_speed_m_s": float(recorder.column("max_speed_m_s")[window].max())}
         reference = {"pressure_error": "<= 0.02 of rho0 g H (analytic p = rho0 g (H - z))", "leaked": "0"}
         passed = metrics["pressure_error"] <= 0.02 and metrics["leaked"] == 0 and summary.sim_time_s >= 5.0 - 1e-9
-        return metrics, reference, passed
+        return Verdict(metrics, reference, passed)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
@@ -124,3 +126,13 @@ class Hydrostatic(ValidationCase):
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
+
+
+def hydrostatic2d(**scheme) -> Hydrostatic:
+    """The 2D tank at rest (registered as hydrostatic2d)."""
+    return Hydrostatic(HydrostaticConfig(dim=2), **scheme)
+
+
+def hydrostatic3d(**scheme) -> Hydrostatic:
+    """The 3D tank at rest, run for 5 s (registered as hydrostatic3d)."""
+    return Hydrostatic(HydrostaticConfig(dim=3, end_time_s=5.0), **scheme)

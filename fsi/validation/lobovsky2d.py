@@ -29,6 +29,7 @@ import numpy as np
 from fsi.build.case import Case, CaseBuilder
 from fsi.config import dam_break_sound_speed
 from fsi.run.probes import pressure_at
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters, reference_table
 
 REFERENCE_FILE = "lobovsky2014_H300_sensor2_percentiles.csv"
@@ -99,7 +100,8 @@ class Lobovsky2D(ValidationCase):
         p_star = recorder.column("sensor2_pa") / (case.parameters.reference_density_kg_m3 * c.gravity_m_s2 * height)
         return t_star, p_star
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         t_star, p_star = self._scaled(case, recorder)
         peak = int(np.argmax(p_star))
         _, band = reference_table(REFERENCE_FILE)
@@ -114,7 +116,7 @@ class Lobovsky2D(ValidationCase):
                      "experiment_p97.5_peak": float(band[first_impact, 3].max()),
                      "experiment_median_peak_time": float(band[first_impact, 0][np.argmax(band[first_impact, 2])])}
         passed = bool(1.2 <= metrics["peak_pressure"] <= 2.6 and abs(metrics["peak_time"] - 2.6) <= 0.2)
-        return metrics, reference, passed
+        return Verdict(metrics, reference, passed)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib

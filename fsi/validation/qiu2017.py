@@ -62,6 +62,7 @@ from fsi.config import dam_break_sound_speed
 from fsi.build.geometry import box_mesh, box_prism
 from fsi.validation.potential_flow import FloatingBox, Tank, rise_speed_bound_m_s, tank_modes
 from fsi.bodies.rotation import to_matrix
+from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import (Recorder, ValidationCase, case_parameters, reference_table, swing_period,
                                    swing_turns)
 
@@ -174,7 +175,7 @@ class Qiu2017Block(ValidationCase):
         layer = case.parameters.support_radius_m
 
         def measure(simulation):
-            body = simulation.coupling.body_states()[0]
+            body = simulation.coupling.states[0]
             # the whole rotation from the start (about y in 2D)
             w, x, y, z = body.orientation_wxyz
             row = {"block_x_m": float(body.position_m[0]), "block_y_m": float(body.position_m[2]),
@@ -186,7 +187,8 @@ class Qiu2017Block(ValidationCase):
             return row
         return Recorder(measure, interval_s=0.002)
 
-    def judge(self, case, recorder, summary):
+    def judge(self, record: RunRecord) -> Verdict:
+        case, recorder, summary = record.case, record.recorder, record.summary
         _, data = reference_table(self.data_file)
         t = recorder.column("time_s")
         # a digitised first point a hair before t = 0 is the start
@@ -224,7 +226,7 @@ class Qiu2017Block(ValidationCase):
             metrics["water_on_top"] = float(np.mean(recorder.column("water_on_top_kg")[second_half])
                                             / case.bodies[0].mass.mass_kg)
             reference["water_on_top"] = "reported only: fluid on the top face per block mass, second half of the run"
-        return metrics, reference, y_error <= 0.10
+        return Verdict(metrics, reference, y_error <= 0.10)
 
     def linear_heave_period_s(self, case: Case) -> float:
         """The small-amplitude heave period of the block floating in the

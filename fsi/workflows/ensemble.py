@@ -2,7 +2,7 @@
 
 A coastal risk study runs one scenario many times over its config (wave
 height, water level, car mass, ...) and looks at the distribution of the
-headline numbers. Each member is an ordinary run (`fsi.run.scene.run_scene`)
+headline numbers. Each member is an ordinary run (`fsi.run.runner.run_scene`)
 with its own directory, HDF5 file and summary.json; Dask places the members
 on workers: a `LocalCluster` sized to this machine by default, or any
 running cluster given by its scheduler address or a `Client`.
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fsi.config import ConfigError
-from fsi.run.io import write_rows_csv, write_text_atomic
+from fsi.run.io import json_text, write_rows_csv, write_text_atomic
 
 MANIFEST = "ensemble.json"
 TABLE = "ensemble.csv"
@@ -145,12 +145,14 @@ def run_member(scenario: str, parameters: dict, shared: dict, run_dir: str, adap
     """Run one member into run_dir (on a worker); returns its summary."""
     import numba
 
-    from fsi.run.scene import configure, get_scenario, run_scene
+    from fsi.run.registry import get_scenario
+    from fsi.run.runner import run_scene, scenario_recipe
+    from fsi.run.scene import configure
     if numba_threads:
         numba.set_num_threads(max(1, min(numba_threads, numba.config.NUMBA_NUM_THREADS)))
     entry = get_scenario(scenario)
-    config = configure(entry, **shared, **parameters)
-    result = run_scene(entry.build(config), run_dir, adapter=adapter)
+    scene = entry.build(configure(entry, **shared, **parameters))
+    result = run_scene(scene, run_dir, adapter=adapter, recipe=scenario_recipe(scene, entry.source))
     return result.as_dict()
 
 
@@ -193,11 +195,11 @@ def run(scenario: str | None, parameters: dict | None = None, out_dir: str | Pat
     dask.distributed Client to use; else scheduler (an address) or a
     LocalCluster of `workers` processes. resume: take the members from
     out_dir/ensemble.json and run only those without a valid summary."""
-    from fsi.run.scene import get_scenario
+    from fsi.run.registry import get_scenario
     out_dir = Path(out_dir)
     if resume:
         manifest = _read_manifest(out_dir)
-        if scenario is not None and scenario != manifest["scenario"]:
+        if scenario is not None and get_scenario(scenario).source != manifest["scenario"]:
             raise ConfigError(f"{out_dir / MANIFEST} is an ensemble of {manifest['scenario']!r}, not {scenario!r}")
         if parameters:
             raise ConfigError("--resume takes its members from the ensemble's own ensemble.json; drop --param")
@@ -207,6 +209,7 @@ def run(scenario: str | None, parameters: dict | None = None, out_dir: str | Pat
         if scenario is None:
             raise ConfigError("name the scenario to run (see fsi list), or give --resume DIR")
         entry = get_scenario(scenario)
+        scenario = entry.source              # a file's scene by its full path: the workers find it from anywhere
         shared = dict(shared or {})
         if not parameters:
             raise ConfigError("an ensemble needs at least one --param NAME=VALUES")
@@ -259,7 +262,7 @@ def _run_pending(client, scenario, shared, adapter, pending, out_dir, numba_thre
         run_dir = out_dir / member.name
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "summary.json").unlink(missing_ok=True)
-        (run_dir / "member.json").write_text(json.dumps({"index": member.index, "parameters": member.parameters,
+        (run_dir / "member.json").write_text(json_text({"index": member.index, "parameters": member.parameters,
                                                         "attempt": attempt}) + "\n")
         future = client.submit(run_member, scenario, member.parameters, shared, str(run_dir), adapter,
                                numba_threads, pure=False)    # a fresh key: never a stale result
@@ -292,7 +295,8 @@ def _run_pending(client, scenario, shared, adapter, pending, out_dir, numba_thre
 
 
 def _check_shared(scenario: str, shared: dict) -> None:
-    from fsi.run.scene import configure, get_scenario
+    from fsi.run.registry import get_scenario
+    from fsi.run.scene import configure
     configure(get_scenario(scenario), **shared)      # raises a ConfigError naming a bad shared setting
 
 
@@ -303,7 +307,7 @@ def _write_manifest(out_dir: Path, scenario, shared, adapter, members, samples, 
         raise ConfigError(f"output directory {str(out_dir)!r} cannot be written: {error.strerror or error}") from None
     manifest = {"scenario": scenario, "shared": shared, "adapter": adapter, "samples": samples, "seed": seed,
                 "members": [{"index": m.index, "parameters": m.parameters} for m in members]}
-    write_text_atomic(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+    write_text_atomic(out_dir / MANIFEST, json_text(manifest, indent=2) + "\n")
 
 
 def _read_manifest(out_dir: Path) -> dict:

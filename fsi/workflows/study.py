@@ -65,7 +65,7 @@ def plan(case_name: str, dps: list[float] | None, variants: list[str] | None) ->
 
 
 def run_study(case_name: str, points: list[StudyPoint], out_dir: str | Path, progress=None) -> list[dict]:
-    from fsi.run.scene import writable_directory
+    from fsi.run.runner import writable_directory
     from fsi.validation import get_case
     out_dir = writable_directory(out_dir)
     rows: list[dict] = []
