@@ -179,8 +179,8 @@ class SPHParameters:
     def particle_mass_kg(self) -> float:
         """rho0 dp^dim [kg] (per metre of depth in 2D): a lattice particle's.
         The fluid fitted around a solid carries its share of the water instead
-        (fsi.build.geometry.water_shares_2d, water_shares_3d), and a 3D solid's
-        particles their cell of its fitted lattice (fsi.build.geometry.solid_lattice),
+        (fsi.build.fluid_fitting.water_shares_2d, water_shares_3d), and a 3D solid's
+        particles their cell of its fitted lattice (fsi.build.solids.solid_lattice),
         so ParticleState.mass varies."""
         return self.reference_density_kg_m3 * self.particle_spacing_m ** self.dim
 

@@ -9,10 +9,11 @@ from fsi.workflows.bench import (BENCH_CASES, SUMMARY_SIZE, best_of_repeats, bui
                                  summary)
 from fsi.workflows.bench.floor import floor_pass, fluid_pairs
 from fsi.config import KernelName
-from fsi.sph.neighbors import brute_force_neighbour_lists, neighbour_lists
+from fsi.sph.neighbors import neighbour_lists
 from fsi.sph.particles import SINGLE_ROUNDOFF
 from fsi.system import Simulation
 from fsi.sph.terms.eos import pressure as eos_pressure
+from oracles import brute_force_neighbour_lists
 
 
 def test_bench_cases_have_the_quoted_sizes_and_schemes():

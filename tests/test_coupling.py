@@ -141,7 +141,7 @@ def test_body_held_through_the_surface_feels_the_water_it_displaces(bottom):
     """A box held at a draft, as a floating one rides, feels rho g B draft.
     Its bottom misses the fluid lattice's lines, so the fitted layers under it
     hold a quarter layer too many or too few; with every fluid particle at
-    rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.build.geometry.water_shares_2d)."""
+    rho0 dp^2 it felt 0.961 and 1.045 of that (fsi.build.fluid_fitting.water_shares_2d)."""
     width, height, level = 0.1, 0.1, 0.4
     lift = _lift_on_held_box(width, height, (0.2, bottom + 0.5 * height))
     assert lift == pytest.approx(1000.0 * 9.81 * width * (level - bottom), rel=0.02)

@@ -10,8 +10,8 @@ import trimesh
 from fsi.build.case import CaseBuilder
 from fsi.config import ConfigError, SPHParameters
 from fsi.sph.particles import ParticleKind
-from fsi.build.geometry import (box_mesh, box_prism, cylinder_prism, fluid_inside, load_mesh, mass_properties,
-                                overlapping, section_polygon, solid_particles)
+from fsi.build.geometry import box_mesh, box_prism, cylinder_prism, load_mesh, mass_properties, section_polygon
+from fsi.build.solids import fluid_inside, overlapping, solid_particles
 
 
 def test_box_mass_properties():

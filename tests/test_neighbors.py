@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from fsi.sph.neighbors import (CellList, GridStorage, brute_force_neighbour_lists, clipped_row_range,
+from fsi.sph.neighbors import (CellList, GridStorage, clipped_row_range,
                                neighbour_lists, offset_in_cell, row_range)
+from oracles import brute_force_neighbour_lists
 
 
 @pytest.mark.parametrize("reach", [1, 2, 3])

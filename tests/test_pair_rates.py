@@ -15,7 +15,7 @@ from fsi.build.case import CaseBuilder
 from fsi.config import DensityDiffusion, SPHParameters
 from fsi.build.geometry import box_mesh, box_prism
 from fsi.sph.kernels import kernel_and_gradient
-from fsi.sph.neighbors import CellList, brute_force_neighbour_lists
+from fsi.sph.neighbors import CellList
 from fsi.sph.pair_list import PairList
 from fsi.sph.particles import SINGLE_ROUNDOFF, ParticleKind
 from fsi.sph.rates import PAIR_LIST_SKIN, FluidRates
@@ -26,6 +26,7 @@ from fsi.sph.terms.momentum import pressure_coefficient
 from fsi.sph.terms.tensile import artificial_pressure, tensile_term
 from fsi.sph.terms.viscosity import monaghan_pi, mu
 from fsi.sph.terms.xsph import xsph_weight
+from oracles import brute_force_neighbour_lists
 
 FLUID, BODY, FIXED = int(ParticleKind.FLUID), int(ParticleKind.BODY_BOUNDARY), int(ParticleKind.FIXED_BOUNDARY)
 
@@ -122,7 +123,7 @@ def test_each_pair_once_gives_each_particle_its_own_neighbour_sums_on_one_chunk_
 
 
 def test_the_threads_runs_hold_equal_work_a_wet_wall_particle_half_a_fluid_one_a_dry_one_none():
-    from fsi.sph.rates import work_balanced_bounds
+    from fsi.sph.work_split import work_balanced_bounds
     fluid, wall = int(ParticleKind.FLUID), int(ParticleKind.FIXED_BOUNDARY)
     kind = np.array([fluid, wall, wall, wall, wall, fluid, fluid, wall], dtype=np.int8)
     cell_of = np.arange(8, dtype=np.int32)                  # a cell each

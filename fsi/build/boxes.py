@@ -44,7 +44,7 @@ def filled_box(lower, upper, dp: float, dim: int) -> np.ndarray:
 
 def lattice(lower, upper, dp: float, dim: int) -> np.ndarray:
     """(M, 3) centres of the dp-cells that fit in the box [lower, upper],
-    counted from its lower corner. (fsi.build.geometry.lattice_points does this
+    counted from its lower corner. (fsi.build.solids.lattice_points does this
     and more, but fsi.build.geometry imports trimesh, which a fluid-only case
     never loads.)"""
     lower = np.asarray(lower, dtype=float)

@@ -186,18 +186,6 @@ class CaseBuilder:
         self._name_structure(name)
         return group
 
-    def add_fluid_mesh(self, mesh, surface_level_m: float | None = None) -> "CaseBuilder":
-        """Fluid particles filling a closed mesh. surface_level_m, the free
-        surface height for the hydrostatic start, defaults to the mesh top."""
-        from fsi.build.geometry import fluid_inside
-        points = fluid_inside(mesh, self.dp, self.parameters.dim)
-        self._chunks.append(_Chunk(points, ParticleKind.FLUID, NO_GROUP))
-        lower, upper = mesh.bounds.copy()
-        if surface_level_m is not None:
-            upper[2] = surface_level_m
-        self._fluid_blocks.append(FluidBlock(lower, upper, upper, len(points)))
-        return self
-
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
                       name: str | None = None) -> int:
         """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
@@ -205,7 +193,7 @@ class CaseBuilder:
         support). Fluid overlapping it is removed at build, and the fluid's
         first layers around it follow it (`_fit_fluid_to_solids`). Returns
         its motion group (NO_GROUP when fixed)."""
-        from fsi.build.geometry import solid_particle_volume, solid_particles
+        from fsi.build.solids import solid_particle_volume, solid_particles
         points, ghost = solid_particles(mesh, self.dp, self.parameters.dim,
                                         layers if layers is not None else self.parameters.wall_layers,
                                         what=name or "structure")
@@ -231,7 +219,8 @@ class CaseBuilder:
         support deep (or `filled`). In 2D the body is kept in the x-z plane
         whatever `dofs` says. asleep_until_wet: see RigidBodySpec. Returns the
         body index."""
-        from fsi.build.geometry import mass_properties, solid_particle_volume, solid_particles
+        from fsi.build.geometry import mass_properties
+        from fsi.build.solids import solid_particle_volume, solid_particles
         dim = self.parameters.dim
         if any(spec.name == name for spec in self._bodies):
             raise ConfigError(f"two bodies are named {name!r}")
@@ -265,7 +254,7 @@ class CaseBuilder:
         fluid_chunks = [i for i, chunk in enumerate(self._chunks) if chunk.kind == ParticleKind.FLUID]
         if not self._solids or not fluid_chunks:
             return {}
-        from fsi.build.geometry import fluid_fitted_to_solids_2d, fluid_fitted_to_solids_3d
+        from fsi.build.fluid_fitting import fluid_fitted_to_solids_2d, fluid_fitted_to_solids_3d
         fluid = np.concatenate([self._chunks[i].points for i in fluid_chunks])
         walls = [i for i, chunk in enumerate(self._chunks) if chunk.kind != ParticleKind.FLUID]
         wall_points = np.concatenate([self._chunks[i].points for i in walls])

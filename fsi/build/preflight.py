@@ -129,7 +129,7 @@ def check_bodies_clear(case) -> None:
     merely touch pass, and one sunk deeper than dp/2 into another fails."""
     if not case.bodies:
         return                  # and trimesh need not be loaded
-    from fsi.build.geometry import overlapping
+    from fsi.build.solids import overlapping
     state = case.state
     solid = state.kind != ParticleKind.FLUID
     for index, spec in enumerate(case.bodies):

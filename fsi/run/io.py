@@ -11,7 +11,7 @@ Layout of RUN.h5
                     datasets (N = particles in that frame, gzip-compressed, chunked):
       position (N,3) m, velocity (N,3) m/s, density (N,) kg/m^3, pressure (N,) Pa,
       mass (N,) kg (per metre of depth in 2D; rho0 dp^dim on the lattice, the
-      water's share beside a 2D solid: fsi.build.geometry.water_shares_2d),
+      water's share beside a 2D solid: fsi.build.fluid_fitting.water_shares_2d),
       kind (N,) int8 (fsi.sph.particles.ParticleKind: 0 fluid, 1 fixed wall,
       2 moving wall, 3 body), group (N,) int32 (body or motion index, -1 none),
       identity (N,) int32 (index at t = 0: follow a particle across frames)
@@ -218,21 +218,6 @@ class RunWriter:
         buffer = self._buffers.setdefault(name, {})
         for key, value in row.items():
             buffer.setdefault(key, []).append(np.asarray(value, dtype=float))
-
-    def append_bodies(self, simulation) -> None:
-        """The body series row of the present step (see the module docstring)."""
-        coupling = simulation.coupling
-        if not coupling.body_count:
-            return
-        states = coupling.states
-        self.append_series("/bodies", {
-            "time_s": simulation.time_s,
-            "position_m": [b.position_m for b in states],
-            "orientation_wxyz": [b.orientation_wxyz for b in states],
-            "linear_velocity_m_s": [b.linear_velocity_m_s for b in states],
-            "angular_velocity_rad_s": [b.angular_velocity_rad_s for b in states],
-            "fluid_force_n": coupling.last_forces, "fluid_torque_nm": coupling.last_torques,
-            "contact_force_n": coupling.last_contact_forces, "contact_torque_nm": coupling.last_contact_torques})
 
     def write_series(self, name: str, columns: dict[str, np.ndarray]) -> None:
         """A whole series at once (validation cases); replaces one of that name."""

@@ -353,13 +353,3 @@ def count_interacting_pairs(position: np.ndarray, fluid: np.ndarray, radius: flo
 
 
 _EVERY_PAIR = np.zeros(0, dtype=np.bool_)
-
-
-def brute_force_neighbour_lists(position: np.ndarray, radius: float) -> list[np.ndarray]:
-    """O(N^2) reference for the tests."""
-    result = []
-    for a in range(len(position)):
-        d2 = np.sum((position - position[a]) ** 2, axis=1)
-        found = np.flatnonzero(d2 < radius * radius)
-        result.append(found[found != a])
-    return result

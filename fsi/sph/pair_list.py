@@ -107,7 +107,7 @@ class PairList:
 @njit(cache=True, parallel=True)
 def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_size, reach, radius, partners, counts):
     """Rows of PairList.partners and counts, from the later half of each
-    particle's cells (fsi.sph.rates.pair_rates takes the same), each row of cells
+    particle's cells (fsi.sph.pair_kernel.pair_rates takes the same), each row of cells
     cut to what the radius reaches; a row longer than partners' width is
     cut, its count kept."""
     radius2 = radius * radius

@@ -41,6 +41,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from fsi.sph.groups import GridArrays, ParticleArrays
 from fsi.config import ConfigError, MdbcSlip
 from fsi.sph.kernels import gradient_factor, kernel_value
 from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell
@@ -82,11 +83,15 @@ def _solve4(matrix, rhs):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def mdbc_boundary_density(position, velocity, density, mass, kind, ghost_offset,
-                          cell_start, order, origin, cell_size, shape, reach,
-                          h, alpha_d, kernel_id, rho0, dim, free_slip):
+def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_slip):
     """Overwrite the density of every boundary particle that has a ghost node,
-    and with free_slip the velocity of the fixed ones (module docstring)."""
+    and with free_slip the velocity of the fixed ones (module docstring).
+    ghost_offset (N, 3) m; particles, grid and constants: fsi.sph.groups."""
+    position, velocity, density, mass, kind = (particles.position, particles.velocity, particles.density,
+                                               particles.mass, particles.kind)
+    cell_start, order, origin, cell_size, shape, reach = (grid.cell_start, grid.order, grid.origin,
+                                                          grid.cell_size, grid.shape, grid.reach)
+    h, alpha_d, kernel_id, rho0 = constants.h, constants.alpha_d, constants.kernel_id, constants.rho0
     support2 = 4.0 * h * h
     inverse_cell_size = 1.0 / cell_size
     radius_cells = 2.0 * h * inverse_cell_size
@@ -183,7 +188,5 @@ def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO
     if len(state.ghost_offset) != state.count:
         raise ConfigError("mDBC walls need ghost nodes, and this case was built without them: "
                           "build it with wall_treatment='mdbc' instead of changing the scheme afterwards")
-    mdbc_boundary_density(state.position, state.velocity, state.density, state.mass, state.kind, state.ghost_offset,
-                          cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
-                          constants.h, constants.alpha_d, constants.kernel_id, constants.rho0, dim,
+    mdbc_boundary_density(ParticleArrays.of(state), state.ghost_offset, GridArrays.of(cells), constants, dim,
                           slip == MdbcSlip.FREE_SLIP)

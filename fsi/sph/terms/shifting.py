@@ -47,12 +47,17 @@ FREE_SURFACE_DIVERGENCE = {2: 1.5, 3: 2.75}
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def fill_shifting_velocity(position, velocity, density, mass, kind, cell_start, order, cell_of, shape, reach,
-                           origin, cell_size, inverse_h, support, alpha_d, kernel_id, coefficient_h, surface_divergence,
+def fill_shifting_velocity(particles, grid, constants, inverse_h, coefficient_h, surface_divergence,
                            shifting_velocity, position_divergence):
     """shifting_velocity (N, 3) [m/s]: -A h |v_a| grad C_a for fluid particles
     inside the fluid, 0 elsewhere; position_divergence (N,) [-]: div r_a for
-    fluid particles (0 for boundary ones). coefficient_h = A h [m]."""
+    fluid particles (0 for boundary ones). coefficient_h = A h [m];
+    inverse_h = 1 / h [1/m]; particles, grid and constants: fsi.sph.groups."""
+    position, velocity, density, mass, kind = (particles.position, particles.velocity, particles.density,
+                                               particles.mass, particles.kind)
+    cell_start, order, cell_of, shape, reach = grid.cell_start, grid.order, grid.cell_of, grid.shape, grid.reach
+    origin, cell_size = grid.origin, grid.cell_size
+    support, alpha_d, kernel_id = constants.support, constants.alpha_d, constants.kernel_id
     support2 = support * support
     reach_y = reach if shape[1] > 1 else 0       # a 2D grid is one cell deep in y
     inverse_cell_size = 1.0 / cell_size
