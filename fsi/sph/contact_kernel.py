@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit, prange
 
 from fsi.sph.kernels import kernel_and_gradient
-from fsi.sph.neighbors import clipped_row_range, offset_in_cell
+from fsi.sph.neighbors import clipped_row_range, offset_in_cell, row_count, row_offsets
 from fsi.sph.pair_kernel import is_awake_body, pair_coefficient
 from fsi.sph.particles import ParticleKind
 from fsi.sph.terms.continuity import continuity_contribution
@@ -58,7 +58,6 @@ def contact_rates(awake_body_particles, particles, grid, constants, rates):
                                                         rates.contact_acceleration)
     support2 = support * support
     inverse_h = 1.0 / h
-    reach_y = reach if shape[1] > 1 else 0
     inverse_cell_size = 1.0 / cell_size
     radius_cells = support * inverse_cell_size
     for i in prange(awake_body_particles.shape[0]):
@@ -79,44 +78,44 @@ def contact_rates(awake_body_particles, particles, grid, constants, rates):
         cz = 0.0
         drho = 0.0
         mu_max = 0.0
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach_y, reach_y + 1):
-                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
-                                               dy, dz, reach, radius_cells)
-                for k in range(start, end):
-                    b = order[k]
-                    if kind[b] == FLUID or (kind[b] == BODY and group[b] == group[a]):
-                        continue                      # the fluid's pairs are pair_rates'; its own body none
-                    rx = xa - position[b, 0]
-                    ry = ya - position[b, 1]
-                    rz = za - position[b, 2]
-                    r2 = rx * rx + ry * ry + rz * rz
-                    if r2 >= support2 or r2 < 1e-24:
-                        continue
-                    w_ab, factor = kernel_and_gradient(math.sqrt(r2), inverse_h, alpha_d, kernel_id)
-                    gx = factor * rx
-                    gy = factor * ry
-                    gz = factor * rz
-                    vx = vxa
-                    vy = vya
-                    vz = vza
-                    if kind[b] != FIXED:
-                        # a fixed wall's own velocity is zero: under free-slip mDBC its `velocity`
-                        # is the fluid's mirrored (fsi.sph.terms.mdbc), which only fluid pairs are to see
-                        vx -= velocity[b, 0]
-                        vy -= velocity[b, 1]
-                        vz -= velocity[b, 2]
-                    m_b = float(mass[b])
-                    rho_b = float(density[b])
-                    mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
-                    mu_max = max(mu_max, abs(mu_ab))
-                    coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
-                                                   tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
-                                                   alpha_contact, tensile_inverse_w_dp, rho0, c0, gamma)
-                    drho += continuity_contribution(m_b, vx * gx + vy * gy + vz * gz)
-                    cx -= m_b * coefficient * gx
-                    cy -= m_b * coefficient * gy
-                    cz -= m_b * coefficient * gz
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                           dy, dz, reach, radius_cells)
+            for k in range(start, end):
+                b = order[k]
+                if kind[b] == FLUID or (kind[b] == BODY and group[b] == group[a]):
+                    continue                      # the fluid's pairs are pair_rates'; its own body none
+                rx = xa - position[b, 0]
+                ry = ya - position[b, 1]
+                rz = za - position[b, 2]
+                r2 = rx * rx + ry * ry + rz * rz
+                if r2 >= support2 or r2 < 1e-24:
+                    continue
+                w_ab, factor = kernel_and_gradient(math.sqrt(r2), inverse_h, alpha_d, kernel_id)
+                gx = factor * rx
+                gy = factor * ry
+                gz = factor * rz
+                vx = vxa
+                vy = vya
+                vz = vza
+                if kind[b] != FIXED:
+                    # a fixed wall's own velocity is zero: under free-slip mDBC its `velocity`
+                    # is the fluid's mirrored (fsi.sph.terms.mdbc), which only fluid pairs are to see
+                    vx -= velocity[b, 0]
+                    vy -= velocity[b, 1]
+                    vz -= velocity[b, 2]
+                m_b = float(mass[b])
+                rho_b = float(density[b])
+                mu_ab = mu(vx * rx + vy * ry + vz * rz, r2, h, eta2)
+                mu_max = max(mu_max, abs(mu_ab))
+                coefficient = pair_coefficient(mu_ab, p_a, rho_a, c_a, tensile_a,
+                                               tait_pressure(rho_b, rho0, tait_b, gamma), rho_b, w_ab,
+                                               alpha_contact, tensile_inverse_w_dp, rho0, c0, gamma)
+                drho += continuity_contribution(m_b, vx * gx + vy * gy + vz * gz)
+                cx -= m_b * coefficient * gx
+                cy -= m_b * coefficient * gy
+                cz -= m_b * coefficient * gz
         contact_acceleration[a, 0] = cx
         contact_acceleration[a, 1] = cy
         contact_acceleration[a, 2] = cz

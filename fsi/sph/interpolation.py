@@ -7,7 +7,7 @@ import math
 from numba import njit
 
 from fsi.sph.kernels import kernel_value
-from fsi.sph.neighbors import row_range
+from fsi.sph.neighbors import row_count, row_offsets, row_range
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -24,23 +24,23 @@ def kernel_sums(x, y, z, cell, position, density, mass, kind, values, fluid_only
     mass_sum = 0.0
     volume_sum = 0.0
     value_sum = 0.0
-    for dz in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            start, end = row_range(cell_start, shape, cell, dy, dz, reach)
-            for k in range(start, end):
-                b = order[k]
-                if fluid_only and kind[b] != FLUID:
-                    continue
-                rx = x - position[b, 0]
-                ry = y - position[b, 1]
-                rz = z - position[b, 2]
-                r2 = rx * rx + ry * ry + rz * rz
-                if r2 >= support2:
-                    continue
-                w = kernel_value(math.sqrt(r2) / h, alpha_d, kernel_id)
-                m_b = float(mass[b])               # single-precision state, double sums
-                volume_w = m_b / density[b] * w
-                mass_sum += m_b * w
-                volume_sum += volume_w
-                value_sum += values[b] * volume_w
+    for row in range(row_count(shape, reach)):
+        dy, dz = row_offsets(row, shape, reach)
+        start, end = row_range(cell_start, shape, cell, dy, dz, reach)
+        for k in range(start, end):
+            b = order[k]
+            if fluid_only and kind[b] != FLUID:
+                continue
+            rx = x - position[b, 0]
+            ry = y - position[b, 1]
+            rz = z - position[b, 2]
+            r2 = rx * rx + ry * ry + rz * rz
+            if r2 >= support2:
+                continue
+            w = kernel_value(math.sqrt(r2) / h, alpha_d, kernel_id)
+            m_b = float(mass[b])               # single-precision state, double sums
+            volume_w = m_b / density[b] * w
+            mass_sum += m_b * w
+            volume_sum += volume_w
+            value_sum += values[b] * volume_w
     return mass_sum, volume_sum, value_sum

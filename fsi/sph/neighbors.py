@@ -231,6 +231,40 @@ def _slide_window(source, target, first, width, length, stride, reach):
 
 
 @njit(cache=True, inline="always")
+def row_count(shape, reach, later_half=False):
+    """How many rows of cells (dy, dz) around a particle's cell can hold its
+    neighbours, each row reach cells either side in x: (2 reach_y + 1) x
+    (2 reach + 1), with reach_y = 0 on a grid one cell deep in y (2D).
+    later_half: only the rows from its own on (dz >= 0), for the pairs with
+    the particles after it in the cell order (skip the rows that
+    earlier_row names). With row_offsets, the one neighbour-loop pattern:
+
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = row_range(cell_start, shape, cell, dy, dz, reach)   # or clipped_row_range
+            for k in range(start, end):
+                b = order[k]
+                ...
+    """
+    width = 2 * (reach if shape[1] > 1 else 0) + 1
+    return (reach + 1 if later_half else 2 * reach + 1) * width
+
+
+@njit(cache=True, inline="always")
+def row_offsets(row, shape, reach, later_half=False):
+    """(dy, dz) of the row-th row of row_count, z outermost, y within."""
+    reach_y = reach if shape[1] > 1 else 0
+    width = 2 * reach_y + 1
+    return row % width - reach_y, row // width - (0 if later_half else reach)
+
+
+@njit(cache=True, inline="always")
+def earlier_row(dy, dz):
+    """A row of the later half's own layer that lies before the particle's own row."""
+    return dz == 0 and dy < 0
+
+
+@njit(cache=True, inline="always")
 def row_range(cell_start, shape, cell, dy, dz, reach):
     """Start and end in `order` of cells (x-reach..x+reach, y+dy, z+dz)
     around `cell`; an empty range where the row falls outside the grid."""
@@ -309,20 +343,20 @@ def _neighbour_pass(position, fluid, cell_start, order, cell_of, shape, reach, r
     wet_pairs_only = fluid.shape[0] > 0
     for a in prange(position.shape[0]):
         found = 0
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
-                for k in range(start, end):
-                    b = order[k]
-                    if b == a or (wet_pairs_only and not (fluid[a] or fluid[b])):
-                        continue
-                    dx = position[a, 0] - position[b, 0]
-                    dyv = position[a, 1] - position[b, 1]
-                    dzv = position[a, 2] - position[b, 2]
-                    if dx * dx + dyv * dyv + dzv * dzv < radius2:
-                        if fill:
-                            neighbours[offsets[a] + found] = b
-                        found += 1
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+            for k in range(start, end):
+                b = order[k]
+                if b == a or (wet_pairs_only and not (fluid[a] or fluid[b])):
+                    continue
+                dx = position[a, 0] - position[b, 0]
+                dyv = position[a, 1] - position[b, 1]
+                dzv = position[a, 2] - position[b, 2]
+                if dx * dx + dyv * dyv + dzv * dzv < radius2:
+                    if fill:
+                        neighbours[offsets[a] + found] = b
+                    found += 1
         counts[a] = found
 
 

@@ -9,7 +9,7 @@ import math
 from numba import njit, prange
 
 from fsi.sph.kernels import kernel_and_gradient
-from fsi.sph.neighbors import clipped_row_range, offset_in_cell
+from fsi.sph.neighbors import clipped_row_range, earlier_row, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind
 from fsi.sph.terms import diffusion
 from fsi.sph.terms.continuity import continuity_contribution
@@ -100,10 +100,8 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
     support2 = support * support
     inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
-    reach_y = reach if shape[1] > 1 else 0                 # a 2D grid is one cell deep in y
-    row_width = 2 * reach_y + 1
     # the later half of a particle's cells: its own row on, in rows of x-neighbouring cells
-    rows = 1 if partners is not None else (reach + 1) * row_width
+    rows = 1 if partners is not None else row_count(shape, reach, True)
     inverse_cell_size = 1.0 / cell_size
     radius_cells = support * inverse_cell_size
     for t in prange(tasks.shape[0]):
@@ -143,9 +141,8 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
                     first = 0
                     stop = partner_counts[ka]
                 else:
-                    dz = row // row_width
-                    dy = row % row_width - reach_y
-                    if dz == 0 and dy < 0:
+                    dy, dz = row_offsets(row, shape, reach, True)
+                    if earlier_row(dy, dz):
                         continue                              # earlier rows of its own layer
                     start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
                                                    dy, dz, reach, radius_cells)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fsi.sph.neighbors import CellList, clipped_row_range, offset_in_cell
+from fsi.sph.neighbors import CellList, clipped_row_range, earlier_row, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind, ParticleState
 
 FLUID = int(ParticleKind.FLUID)
@@ -114,28 +114,29 @@ def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_s
     inverse_cell_size = 1.0 / cell_size
     radius_cells = radius * inverse_cell_size
     width = partners.shape[1]
-    reach_y = reach if shape[1] > 1 else 0
     for ka in prange(order.shape[0]):
         a = order[ka]
         fluid_a = kind[a] == FLUID
         found = 0
         offset_x, offset_y, offset_z = offset_in_cell(position[a, 0], position[a, 1], position[a, 2], origin,
                                                       inverse_cell_size, shape, cell_of[a])
-        for dz in range(0, reach + 1):
-            for dy in range(-reach_y if dz > 0 else 0, reach_y + 1):
-                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
-                                               dy, dz, reach, radius_cells)
-                for k in range(max(start, ka + 1), end):
-                    b = order[k]
-                    if not (fluid_a or kind[b] == FLUID):
-                        continue                              # boundary pairs do not interact
-                    rx = position[a, 0] - position[b, 0]
-                    ry = position[a, 1] - position[b, 1]
-                    rz = position[a, 2] - position[b, 2]
-                    if rx * rx + ry * ry + rz * rz < radius2:
-                        if found < width:
-                            partners[ka, found] = k
-                        found += 1
+        for row in range(row_count(shape, reach, True)):
+            dy, dz = row_offsets(row, shape, reach, True)
+            if earlier_row(dy, dz):
+                continue
+            start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                           dy, dz, reach, radius_cells)
+            for k in range(max(start, ka + 1), end):
+                b = order[k]
+                if not (fluid_a or kind[b] == FLUID):
+                    continue                              # boundary pairs do not interact
+                rx = position[a, 0] - position[b, 0]
+                ry = position[a, 1] - position[b, 1]
+                rz = position[a, 2] - position[b, 2]
+                if rx * rx + ry * ry + rz * rz < radius2:
+                    if found < width:
+                        partners[ka, found] = k
+                    found += 1
         counts[ka] = found
 
 

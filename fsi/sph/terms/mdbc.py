@@ -44,7 +44,7 @@ from numba import njit, prange
 from fsi.sph.groups import GridArrays, ParticleArrays
 from fsi.config import ConfigError, MdbcSlip
 from fsi.sph.kernels import gradient_factor, kernel_value
-from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell
+from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -116,41 +116,41 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
         vx = 0.0              # sum V_a v_a W, for free slip
         vy = 0.0
         vz = 0.0
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
-                                               dy, dz, reach, radius_cells)
-                for n in range(start, end):
-                    a = order[n]
-                    if kind[a] != FLUID:
-                        continue
-                    # r_a - r_g, scaled by 1/h
-                    sx = position[a, 0] - ghost[0]
-                    sy = position[a, 1] - ghost[1]
-                    sz = position[a, 2] - ghost[2]
-                    r2 = sx * sx + sy * sy + sz * sz
-                    if r2 >= support2:
-                        continue
-                    r = math.sqrt(r2)
-                    w = kernel_value(r / h, alpha_d, kernel_id)
-                    # grad_g W(r_g - r_a) = F (r_g - r_a) = -F s, scaled by h
-                    f = -gradient_factor(r, h, alpha_d, kernel_id) * h if r > 0.0 else 0.0
-                    m_a = float(mass[a])           # single-precision state, double sums
-                    volume = m_a / density[a]
-                    s = (sx / h, sy / h, sz / h)
-                    grad = (f * sx, f * sy, f * sz)
-                    matrix[0, 0] += volume * w
-                    rhs[0] += m_a * w
-                    if free_slip:
-                        vx += volume * w * velocity[a, 0]
-                        vy += volume * w * velocity[a, 1]
-                        vz += volume * w * velocity[a, 2]
-                    for i in range(3):
-                        matrix[0, i + 1] += volume * s[i] * w
-                        matrix[i + 1, 0] += volume * grad[i]
-                        rhs[i + 1] += m_a * grad[i]
-                        for j in range(3):
-                            matrix[i + 1, j + 1] += volume * grad[i] * s[j]
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
+                                           dy, dz, reach, radius_cells)
+            for n in range(start, end):
+                a = order[n]
+                if kind[a] != FLUID:
+                    continue
+                # r_a - r_g, scaled by 1/h
+                sx = position[a, 0] - ghost[0]
+                sy = position[a, 1] - ghost[1]
+                sz = position[a, 2] - ghost[2]
+                r2 = sx * sx + sy * sy + sz * sz
+                if r2 >= support2:
+                    continue
+                r = math.sqrt(r2)
+                w = kernel_value(r / h, alpha_d, kernel_id)
+                # grad_g W(r_g - r_a) = F (r_g - r_a) = -F s, scaled by h
+                f = -gradient_factor(r, h, alpha_d, kernel_id) * h if r > 0.0 else 0.0
+                m_a = float(mass[a])           # single-precision state, double sums
+                volume = m_a / density[a]
+                s = (sx / h, sy / h, sz / h)
+                grad = (f * sx, f * sy, f * sz)
+                matrix[0, 0] += volume * w
+                rhs[0] += m_a * w
+                if free_slip:
+                    vx += volume * w * velocity[a, 0]
+                    vy += volume * w * velocity[a, 1]
+                    vz += volume * w * velocity[a, 2]
+                for i in range(3):
+                    matrix[0, i + 1] += volume * s[i] * w
+                    matrix[i + 1, 0] += volume * grad[i]
+                    rhs[i + 1] += m_a * grad[i]
+                    for j in range(3):
+                        matrix[i + 1, j + 1] += volume * grad[i] * s[j]
         kernel_sum = matrix[0, 0]
         if kernel_sum <= 0.0:
             extrapolated = rho0

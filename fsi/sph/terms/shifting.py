@@ -36,7 +36,7 @@ import math
 from numba import njit, prange
 
 from fsi.sph.kernels import kernel_and_gradient
-from fsi.sph.neighbors import clipped_row_range, offset_in_cell
+from fsi.sph.neighbors import clipped_row_range, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -59,7 +59,6 @@ def fill_shifting_velocity(particles, grid, constants, inverse_h, coefficient_h,
     origin, cell_size = grid.origin, grid.cell_size
     support, alpha_d, kernel_id = constants.support, constants.alpha_d, constants.kernel_id
     support2 = support * support
-    reach_y = reach if shape[1] > 1 else 0       # a 2D grid is one cell deep in y
     inverse_cell_size = 1.0 / cell_size
     radius_cells = support * inverse_cell_size
     for a in prange(position.shape[0]):
@@ -76,24 +75,24 @@ def fill_shifting_velocity(particles, grid, constants, inverse_h, coefficient_h,
         gradient_y = 0.0
         gradient_z = 0.0
         divergence = 0.0
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach_y, reach_y + 1):
-                start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
-                                               dy, dz, reach, radius_cells)
-                for k in range(start, end):
-                    b = order[k]
-                    rx = xa - position[b, 0]
-                    ry = ya - position[b, 1]
-                    rz = za - position[b, 2]
-                    r2 = rx * rx + ry * ry + rz * rz
-                    if r2 >= support2 or r2 < 1e-24:
-                        continue
-                    factor = kernel_and_gradient(math.sqrt(r2), inverse_h, alpha_d, kernel_id)[1]
-                    volume_factor = float(mass[b]) / float(density[b]) * factor
-                    gradient_x += volume_factor * rx
-                    gradient_y += volume_factor * ry
-                    gradient_z += volume_factor * rz
-                    divergence -= volume_factor * r2
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = clipped_row_range(cell_start, shape, cell_of[a], offset_x, offset_y, offset_z,
+                                           dy, dz, reach, radius_cells)
+            for k in range(start, end):
+                b = order[k]
+                rx = xa - position[b, 0]
+                ry = ya - position[b, 1]
+                rz = za - position[b, 2]
+                r2 = rx * rx + ry * ry + rz * rz
+                if r2 >= support2 or r2 < 1e-24:
+                    continue
+                factor = kernel_and_gradient(math.sqrt(r2), inverse_h, alpha_d, kernel_id)[1]
+                volume_factor = float(mass[b]) / float(density[b]) * factor
+                gradient_x += volume_factor * rx
+                gradient_y += volume_factor * ry
+                gradient_z += volume_factor * rz
+                divergence -= volume_factor * r2
         position_divergence[a] = divergence
         if divergence < surface_divergence:
             continue

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from fsi.sph.kernels import gradient_factor
-from fsi.sph.neighbors import count_interacting_pairs, row_range
+from fsi.sph.neighbors import count_interacting_pairs, row_count, row_offsets, row_range
 from fsi.sph.particles import ParticleKind
 from fsi.sph.terms.eos import pressure as eos_pressure
 
@@ -30,27 +30,27 @@ def floor_pass(position, velocity, density, pressure, mass, cell_start, order, c
         drho = 0.0
         rho_a = float(density[a])               # double arithmetic, as the solver's pair loop
         pa = pressure[a] / (rho_a * rho_a)
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
-                for k in range(start, end):
-                    b = order[k]
-                    rx = position[a, 0] - position[b, 0]
-                    ry = position[a, 1] - position[b, 1]
-                    rz = position[a, 2] - position[b, 2]
-                    r2 = rx * rx + ry * ry + rz * rz
-                    if r2 >= support2 or r2 < 1e-24:
-                        continue
-                    factor = gradient_factor(math.sqrt(r2), h, alpha_d, kernel_id)
-                    rho_b = float(density[b])
-                    m_b = float(mass[b])
-                    coefficient = m_b * (pa + pressure[b] / (rho_b * rho_b)) * factor
-                    ax -= coefficient * rx
-                    ay -= coefficient * ry
-                    az -= coefficient * rz
-                    drho += m_b * factor * ((float(velocity[a, 0]) - velocity[b, 0]) * rx
-                                            + (float(velocity[a, 1]) - velocity[b, 1]) * ry
-                                            + (float(velocity[a, 2]) - velocity[b, 2]) * rz)
+        for row in range(row_count(shape, reach)):
+            dy, dz = row_offsets(row, shape, reach)
+            start, end = row_range(cell_start, shape, cell_of[a], dy, dz, reach)
+            for k in range(start, end):
+                b = order[k]
+                rx = position[a, 0] - position[b, 0]
+                ry = position[a, 1] - position[b, 1]
+                rz = position[a, 2] - position[b, 2]
+                r2 = rx * rx + ry * ry + rz * rz
+                if r2 >= support2 or r2 < 1e-24:
+                    continue
+                factor = gradient_factor(math.sqrt(r2), h, alpha_d, kernel_id)
+                rho_b = float(density[b])
+                m_b = float(mass[b])
+                coefficient = m_b * (pa + pressure[b] / (rho_b * rho_b)) * factor
+                ax -= coefficient * rx
+                ay -= coefficient * ry
+                az -= coefficient * rz
+                drho += m_b * factor * ((float(velocity[a, 0]) - velocity[b, 0]) * rx
+                                        + (float(velocity[a, 1]) - velocity[b, 1]) * ry
+                                        + (float(velocity[a, 2]) - velocity[b, 2]) * rz)
         acceleration[a, 0] = ax
         acceleration[a, 1] = ay
         acceleration[a, 2] = az
