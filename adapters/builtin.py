@@ -155,9 +155,6 @@ class BuiltinAdapter:
         #: each body, the mean over the last step, world frame
         self.contact_forces = np.zeros((0, 3))
         self.contact_torques = np.zeros((0, 3))
-        #: body -> its BodyState, built once between changes (the coupling reads
-        #: every body's state several times a step); cleared by whatever changes one
-        self._states: dict[int, BodyState] = {}
 
     # -- the adapter protocol ------------------------------------------------
     @property
@@ -200,12 +197,10 @@ class BuiltinAdapter:
 
     def apply_wrench(self, body: int, wrench: Wrench) -> None:
         self._body(body).wrench = wrench
-        self._states.pop(body, None)            # state() pushes on with the wrench of the step
 
     def step(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ConfigError(f"rigid-body step must be positive, got dt = {dt!r}")
-        self._states.clear()
         substeps = self._substeps(dt)
         h = dt / substeps
         impulse = np.zeros((len(self._bodies), 3))
@@ -224,22 +219,18 @@ class BuiltinAdapter:
         self.contact_torques = angular_impulse / dt
 
     def state(self, body: int) -> BodyState:
-        if body in self._states:
-            return self._states[body]
+        """The best estimate at the integer time: the half-step values pushed
+        on by half a step with the wrench of the step just taken, contact
+        included (read by the coupling once a step, after the step)."""
         b = self._body(body)
-        # best estimate at the integer time: the half-step values pushed on by
-        # half a step with the wrench of the step just taken, contact included
         velocity, angular_momentum = self._kick(b, 0.5 * b.last_dt)
         velocity = velocity + 0.5 * b.last_dt * b.translation_free * self.contact_forces[body] / b.spec.mass.mass_kg
         angular_momentum = angular_momentum + 0.5 * b.last_dt * b.rotation_free * self.contact_torques[body]
-        self._states[body] = BodyState(position_m=b.position, orientation_wxyz=b.orientation,
-                                       linear_velocity_m_s=velocity,
-                                       angular_velocity_rad_s=b.angular_velocity(angular_momentum))
-        return self._states[body]
+        return BodyState(position_m=b.position, orientation_wxyz=b.orientation, linear_velocity_m_s=velocity,
+                         angular_velocity_rad_s=b.angular_velocity(angular_momentum))
 
     def set_state(self, body: int, state: BodyState) -> None:
         b = self._body(body)
-        self._states.pop(body, None)
         b.position = state.position_m.copy()
         b.orientation = state.orientation_wxyz.copy()
         b.velocity = state.linear_velocity_m_s * b.translation_free
@@ -270,7 +261,6 @@ class BuiltinAdapter:
         if len(arrays["position"]) != len(self._bodies):
             raise ConfigError(f"the checkpoint holds {len(arrays['position'])} bodies, this case "
                               f"{len(self._bodies)}")
-        self._states.clear()
         for i, b in enumerate(self._bodies):
             b.position = np.array(arrays["position"][i])
             b.orientation = np.array(arrays["orientation"][i])

@@ -129,9 +129,6 @@ class PyBulletAdapter:
         self._wrenches: list[Wrench] = []
         self._statics: list[int] = []
         self._held: set[int] = set()
-        #: body -> its BodyState, read once between changes (the coupling reads
-        #: every body's state several times a step); cleared by whatever changes one
-        self._states: dict[int, BodyState] = {}
         #: body or structure name -> "convex hull", "N convex parts (its connected
         #: components)" or "convex decomposition (V-HACD, N parts)"
         self.collision_shapes: dict[str, str] = {}
@@ -204,7 +201,6 @@ class PyBulletAdapter:
         if held == (body in self._held):
             return
         spec = self._specs[body]
-        self._states.pop(body, None)
         if held:
             self._held.add(body)
             pybullet.changeDynamics(self._ids[body], -1, mass=0.0, physicsClientId=self.client)
@@ -218,7 +214,6 @@ class PyBulletAdapter:
     def step(self, dt: float) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ConfigError(f"rigid-body step must be positive, got dt = {dt!r}")
-        self._states.clear()
         substeps = max(1, int(math.ceil(dt / self.max_substep_s - 1e-9)))
         pybullet.setPhysicsEngineParameter(fixedTimeStep=dt / substeps, numSubSteps=0, physicsClientId=self.client)
         for _ in range(substeps):
@@ -238,15 +233,12 @@ class PyBulletAdapter:
 
     def state(self, body: int) -> BodyState:
         self._check(body)
-        if body in self._states:
-            return self._states[body]
         position, orientation = pybullet.getBasePositionAndOrientation(self._ids[body], physicsClientId=self.client)
         velocity, omega = pybullet.getBaseVelocity(self._ids[body], physicsClientId=self.client)
         # PyBullet reports the inertial (principal-axes) frame; fsi's body frame is turned back from it
         q = normalised(multiply(_wxyz(orientation), conjugate(self._inertial[body])))
-        self._states[body] = BodyState(position_m=position, orientation_wxyz=q, linear_velocity_m_s=velocity,
-                                       angular_velocity_rad_s=omega)
-        return self._states[body]
+        return BodyState(position_m=position, orientation_wxyz=q, linear_velocity_m_s=velocity,
+                         angular_velocity_rad_s=omega)
 
     # -- checkpoints (fsi.run.checkpoint) -----------------------------------------
     def save_state(self) -> dict[str, np.ndarray]:
@@ -265,7 +257,6 @@ class PyBulletAdapter:
 
     def set_state(self, body: int, state: BodyState) -> None:
         self._check(body)
-        self._states.pop(body, None)
         pybullet.resetBasePositionAndOrientation(
             self._ids[body], state.position_m.tolist(),
             _xyzw(multiply(state.orientation_wxyz, self._inertial[body])), physicsClientId=self.client)

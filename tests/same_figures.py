@@ -3,6 +3,7 @@ and must change nothing it computes.
 
     python tests/same_figures.py record TREE OUT     # every case and scenario, run with TREE's fsi
     python tests/same_figures.py compare OUT_A OUT_B # equal to the last digit, or each difference
+    python tests/same_figures.py speed TREE_A TREE_B [ROUNDS]   # throughput of B over A, in one run
 
 `record` runs, each in a fresh process that imports TREE's fsi (PYTHONPATH),
 every name that `fsi list` prints:
@@ -12,6 +13,11 @@ every name that `fsi list` prints:
   every dataset of the HDF5 file it writes (particles at every frame, bodies,
   instrument series), so that the runs must agree to the bit, not only in
   their headline figures.
+`speed` measures the bench's 2D and 3D dam breaks (medium size, 2 threads)
+with each tree's own measuring process, the two trees alternated in ROUNDS
+rounds (default 3) so that a slow spell of a shared machine falls on both,
+and prints each tree's fastest round and the ratio B / A.
+
 Wall times and phase timings are left out; every other field is compared as
 written (floats by their repr). The JSON of the two trees may name a field
 differently (FIELD_ALIASES): the comparison is of values. A field or dataset
@@ -134,10 +140,47 @@ def compare(first: Path, second: Path) -> int:
     return 1 if found else 0
 
 
+def _bench_module(tree: Path) -> str:
+    return "fsi.workflows.bench" if (tree / "fsi" / "workflows" / "bench").is_dir() else "fsi.bench"
+
+
+def _measure(tree: Path, case: str, size: str, threads: int, steps: int) -> dict:
+    environment = dict(os.environ, PYTHONPATH=str(tree))
+    done = subprocess.run([sys.executable, "-m", _bench_module(tree), case, size, str(threads), str(steps)],
+                          env=environment, capture_output=True, text=True, timeout=1800)
+    if done.returncode:
+        sys.exit(done.stderr[-2000:])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def speed(first: Path, second: Path, rounds: int = 3) -> None:
+    cases = (("dambreak2d", "medium", 400), ("dambreak3d", "medium", 60))
+    for tree in (first, second):                      # compile into each tree's cache, out of the timings
+        for case, size, _ in cases:
+            _measure(tree, case, "small", 2, 1)
+    best: dict = {}
+    for _ in range(rounds):
+        for case, size, steps in cases:
+            for tree in (first, second):
+                row = _measure(tree, case, size, 2, steps)
+                key = (case, str(tree))
+                if key not in best or row["particle_steps_per_s"] > best[key]["particle_steps_per_s"]:
+                    best[key] = row
+    print("| case | particles (fluid) | steps | A particle-steps/s | B particle-steps/s | B / A |")
+    print("|---|---|---|---|---|---|")
+    for case, size, steps in cases:
+        a, b = best[(case, str(first))], best[(case, str(second))]
+        print(f"| {case} {size} | {a['particles']} ({a.get('fluid_particles', '-')}) | {steps} | "
+              f"{a['particle_steps_per_s']:.3e} | {b['particle_steps_per_s']:.3e} | "
+              f"{b['particle_steps_per_s'] / a['particle_steps_per_s']:.3f} |")
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "record":
         record(Path(sys.argv[2]).resolve(), Path(sys.argv[3]).resolve())
     elif len(sys.argv) == 4 and sys.argv[1] == "compare":
         sys.exit(compare(Path(sys.argv[2]), Path(sys.argv[3])))
+    elif len(sys.argv) in (4, 5) and sys.argv[1] == "speed":
+        speed(Path(sys.argv[2]).resolve(), Path(sys.argv[3]).resolve(), int(sys.argv[4]) if len(sys.argv) == 5 else 3)
     else:
         sys.exit(__doc__)

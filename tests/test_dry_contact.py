@@ -239,8 +239,8 @@ def test_builtin_says_it_fills_the_hollow_of_a_concave_piece():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_state_read_follows_every_change_of_the_body(backend):
-    """A backend may keep the state it read (fsi.bodies.coupling reads it several
-    times a step), but never past a set_state, a wrench or a step."""
+    """What a backend's state() gives follows a set_state and a step, and
+    reading it changes nothing (fsi.bodies.coupling reads it once a step)."""
     adapter = make_adapter(backend, gravity_m_s2=(0, 0, 0))
     adapter.add_body(box_body("box", (0.2, 0.2, 0.2), (0.0, 0.0, 1.0), mass=2.0))
     first = adapter.state(0)
