@@ -146,8 +146,9 @@ def _bench_module(tree: Path) -> str:
 
 def _measure(tree: Path, case: str, size: str, threads: int, steps: int) -> dict:
     environment = dict(os.environ, PYTHONPATH=str(tree))
+    # run from the tree: `python -m` puts the working directory ahead of PYTHONPATH
     done = subprocess.run([sys.executable, "-m", _bench_module(tree), case, size, str(threads), str(steps)],
-                          env=environment, capture_output=True, text=True, timeout=1800)
+                          cwd=tree, env=environment, capture_output=True, text=True, timeout=1800)
     if done.returncode:
         sys.exit(done.stderr[-2000:])
     return json.loads(done.stdout.strip().splitlines()[-1])
