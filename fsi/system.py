@@ -28,6 +28,7 @@ from fsi.sph.neighbors import CellList, GridStorage
 from fsi.sph.particles import ParticleState
 from fsi.build.preflight import check_case
 from fsi.sph.rates import FluidRates, Rates
+from fsi.sph.terms.damping import apply_damping
 from fsi.sph.terms.mdbc import apply_mdbc
 from fsi.sph.terms.shepard import apply_shepard
 from fsi.sph.timestep import stable_time_step
@@ -118,6 +119,8 @@ class Simulation:
         dt = stable_time_step(self.parameters, self.state, rates)           # CFL / force / viscous
         check_time_step(dt, self.guards, self.step_count, self.time_s)
         self._timed("integration", self.integrator.advance, self.state, rates, self.time_s, dt, self.evaluate)
+        if self.case.damping_zones:                                         # passive absorption
+            self._timed("integration", apply_damping, self.state, self.case.damping_zones, dt)
         # the coupling's two calls: the bodies advanced once, with wrenches from the
         # rates the fluid update used last (t, or t + dt/2 for symplectic), then
         # the boundary particles placed from the states that step read

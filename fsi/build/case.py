@@ -22,6 +22,7 @@ from fsi.config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
 from fsi.sph.particles import NO_GROUP, ParticleKind, ParticleState
+from fsi.sph.terms.damping import DampingZone
 from fsi.sph.terms.eos import density_from_pressure
 
 
@@ -53,6 +54,8 @@ class Case:
     containers: list = field(default_factory=list)
     #: the fluid blocks as asked and as filled (FluidBlock)
     fluid_blocks: list = field(default_factory=list)
+    #: passive absorption: the fluid's velocity is reduced in each (fsi.sph.terms.damping.DampingZone)
+    damping_zones: list = field(default_factory=list)
 
     @property
     def fluid_count(self) -> int:
@@ -77,6 +80,7 @@ class CaseBuilder:
         self._motions: dict[int, PrescribedMotion] = {}
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
+        self._damping_zones: list[DampingZone] = []
         self._tank_slabs: list[tuple[str, np.ndarray, np.ndarray]] = []     # name, lower, upper corner [m]
         self._containers: list[Container] = []
         self._solids: list[tuple[object, int]] = []     # (mesh, its chunk): solids that fluid must not overlap
@@ -185,6 +189,16 @@ class CaseBuilder:
                                    _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
         self._name_structure(name)
         return group
+
+    def add_damping_zone(self, start_m, end_m, overlimit_m: float = 0.0,
+                         reduction_per_s: float = 10.0) -> "CaseBuilder":
+        """A damping zone (fsi.sph.terms.damping): the fluid's velocity is
+        reduced from nothing at the plane through start_m to its fullest at
+        the plane through end_m (normal from start to end), and fully for
+        overlimit_m [m] past it; reduction_per_s [1/s] the largest rate. The
+        end of a wave flume, so that waves are absorbed rather than reflected."""
+        self._damping_zones.append(DampingZone(tuple(start_m), tuple(end_m), overlimit_m, reduction_per_s))
+        return self
 
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
                       name: str | None = None) -> int:
@@ -341,7 +355,8 @@ class CaseBuilder:
         slabs = [(slab, self._slab_mesh(low, high)) for slab, low, high in self._tank_slabs] if self._bodies else []
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
                     bodies=list(self._bodies), statics=list(self._statics) + slabs, structures=structures,
-                    containers=list(self._containers), fluid_blocks=list(self._fluid_blocks))
+                    containers=list(self._containers), fluid_blocks=list(self._fluid_blocks),
+                    damping_zones=list(self._damping_zones))
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:
