@@ -1,5 +1,5 @@
-"""Wave generation by a piston paddle: prescribed motions (fsi.bodies.motion) for a
-boundary block at the end of a flume.
+"""Wave generation by a piston or a flap paddle: prescribed motions
+(fsi.bodies.motion) for a boundary block at the end of a flume.
 
 Regular waves, first order (Biesel 1951, as in Dean & Dalrymple 1991,
 Sec. 6.3): for water depth d and wave number k from the linear dispersion
@@ -15,14 +15,27 @@ Solitary wave (Goring 1978): the paddle follows the water under the wave,
 integrated here with RK4 on a fine table; t0 puts the crest 3.8 / kappa
 upstream at t = 0, where eta is 0.2 % of H, and the stroke tends to
 S = 2 H / (kappa d).
+
+Flap hinged at a height l above the bottom (the same linear theory, Dean &
+Dalrymple 1991, Sec. 6.3, for a paddle whose displacement falls linearly
+from the surface to the hinge): with S the stroke at the still water level,
+    H / S = 4 sinh(kd) [sinh(kd) - (cosh(kd) - cosh(kl)) / (k (d - l))] / (sinh(2kd) + 2kd),
+which for l = 0 is their bottom-hinged flap. The flap turns about its hinge
+(the y axis) by theta(t) = r(t) atan((S / 2) / (d - l)) sin(omega t).
+A flap driven by a measured paddle signal (FlapFromSeries) takes the
+horizontal displacement X(t) of the paddle at a stated height above its
+hinge, as a wave flume's position sensor gives it: theta = atan(X / arm).
 """
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from fsi.bodies.rotation import from_rotation_vector
 from fsi.bodies.types import BodyState
 from fsi.config import ConfigError
 
@@ -155,3 +168,158 @@ class GoringSolitaryWave:
             velocity = self._velocity(position, t, t0)
         return BodyState(position_m=np.asarray(self.reference_point_m) + np.array([position, 0.0, 0.0]),
                          linear_velocity_m_s=np.array([velocity, 0.0, 0.0]))
+
+
+def flap_height_to_stroke(k_m: float, depth_m: float, hinge_height_m: float = 0.0) -> float:
+    """H / S of a flap hinged hinge_height_m above the bottom, S its stroke at the still water level."""
+    if not 0 <= hinge_height_m < depth_m:
+        raise ConfigError(f"a flap's hinge must lie between the bottom and the surface, "
+                          f"got {hinge_height_m} m in {depth_m} m of water")
+    kd = k_m * depth_m
+    arm = depth_m - hinge_height_m
+    shape = math.sinh(kd) - (math.cosh(kd) - math.cosh(k_m * hinge_height_m)) / (k_m * arm)
+    return 4 * math.sinh(kd) * shape / (math.sinh(2 * kd) + 2 * kd)
+
+
+def _ramp(time_s: float, ramp_s: float) -> tuple[float, float]:
+    """r(t) = (1 - cos(pi t / T_r)) / 2 over the first T_r, and its rate."""
+    if time_s >= ramp_s:
+        return 1.0, 0.0
+    return (0.5 * (1 - math.cos(math.pi * time_s / ramp_s)),
+            0.5 * math.pi / ramp_s * math.sin(math.pi * time_s / ramp_s))
+
+
+def _turned_about_y(hinge_m, angle_rad: float, rate_rad_s: float) -> BodyState:
+    """The pose of a flap turned by angle about the y axis through its hinge (positive: its top towards +x)."""
+    return BodyState(position_m=np.asarray(hinge_m, dtype=float),
+                     orientation_wxyz=from_rotation_vector(np.array([0.0, angle_rad, 0.0])),
+                     angular_velocity_rad_s=np.array([0.0, rate_rad_s, 0.0]))
+
+
+@dataclass(frozen=True)
+class FlapRegularWaves:
+    """Flap paddle for first-order regular waves of height H and period T in
+    water of depth d, hinged at hinge_m (x, y, z) [m], which lies
+    hinge_m[2] - bottom_z_m above the bottom; the reference point is the
+    hinge, and the paddle's particles turn about it."""
+
+    wave_height_m: float
+    period_s: float
+    depth_m: float
+    hinge_m: tuple[float, float, float]
+    bottom_z_m: float = 0.0
+    ramp_s: float | None = None           # default: two periods
+    gravity_m_s2: float = 9.81
+
+    def __post_init__(self):
+        if not self.wave_height_m > 0:
+            raise ConfigError(f"wave height must be positive, got {self.wave_height_m}")
+        flap_height_to_stroke(wave_number(self.period_s, self.depth_m, self.gravity_m_s2), self.depth_m,
+                              self.hinge_height_m)
+
+    @property
+    def reference_point_m(self) -> tuple[float, float, float]:
+        return tuple(self.hinge_m)
+
+    @property
+    def hinge_height_m(self) -> float:
+        return self.hinge_m[2] - self.bottom_z_m
+
+    @property
+    def wave_number_m(self) -> float:
+        return wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
+
+    @property
+    def stroke_m(self) -> float:
+        """S [m], the stroke at the still water level."""
+        return self.wave_height_m / flap_height_to_stroke(self.wave_number_m, self.depth_m, self.hinge_height_m)
+
+    def state(self, time_s: float) -> BodyState:
+        omega = 2 * math.pi / self.period_s
+        ramp, ramp_rate = _ramp(time_s, self.ramp_s if self.ramp_s is not None else 2 * self.period_s)
+        amplitude = math.atan(0.5 * self.stroke_m / (self.depth_m - self.hinge_height_m))
+        angle = ramp * amplitude * math.sin(omega * time_s)
+        rate = amplitude * (ramp_rate * math.sin(omega * time_s) + ramp * omega * math.cos(omega * time_s))
+        return _turned_about_y(self.hinge_m, angle, rate)
+
+
+@dataclass(frozen=True, eq=False)
+class FlapFromSeries:
+    """A flap hinged at hinge_m (x, y, z) [m], driven by a measured paddle
+    signal: times_s (T,) s rising, and position_m (T,) m, the paddle's
+    horizontal displacement arm_m above the hinge (positive towards +x).
+    Between samples X is interpolated linearly, before the first and after
+    the last it is held; the angular velocity is that of the interpolant.
+    from_csv reads the two columns of a CSV file."""
+
+    hinge_m: tuple[float, float, float]
+    arm_m: float
+    times_s: np.ndarray = field(repr=False)
+    position_m: np.ndarray = field(repr=False)
+
+    def __post_init__(self):
+        t = np.asarray(self.times_s, dtype=float)
+        x = np.asarray(self.position_m, dtype=float)
+        if t.ndim != 1 or t.shape != x.shape or len(t) < 2:
+            raise ConfigError(f"a paddle series needs matching times and positions, at least two of each; "
+                              f"got {t.shape} and {x.shape}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
+            raise ConfigError("a paddle series holds a time or a position that is not a finite number")
+        if np.any(np.diff(t) <= 0):
+            at = int(np.flatnonzero(np.diff(t) <= 0)[0])
+            raise ConfigError(f"a paddle series' times must rise: row {at + 1} ({t[at + 1]} s) follows {t[at]} s")
+        if not self.arm_m > 0:
+            raise ConfigError(f"the paddle's measuring height above its hinge (arm_m) must be positive, "
+                              f"got {self.arm_m}")
+        object.__setattr__(self, "times_s", t)
+        object.__setattr__(self, "position_m", x)
+
+    @classmethod
+    def from_csv(cls, path, hinge_m, arm_m: float, time_column: str | int = 0, position_column: str | int = 1,
+                 position_scale: float = 1.0) -> "FlapFromSeries":
+        """The series from a CSV file with a header row; columns by name or
+        index; position_scale converts the position column to metres."""
+        path = Path(path)
+        try:
+            with path.open(newline="") as handle:
+                rows = list(csv.reader(handle))
+        except OSError as error:
+            raise ConfigError(f"paddle series {str(path)!r} cannot be read: {error.strerror or error}") from None
+        if len(rows) < 3:
+            raise ConfigError(f"paddle series {str(path)!r} needs a header row and at least two rows of data")
+        header = [name.strip() for name in rows[0]]
+
+        def index(column) -> int:
+            if isinstance(column, int):
+                if not 0 <= column < len(header):
+                    raise ConfigError(f"paddle series {str(path)!r} has {len(header)} columns, not {column + 1}")
+                return column
+            if column not in header:
+                raise ConfigError(f"paddle series {str(path)!r} has no column {column!r}; its columns: "
+                                  f"{', '.join(header)}")
+            return header.index(column)
+        ti, xi = index(time_column), index(position_column)
+        try:
+            data = np.array([[float(row[ti]), float(row[xi])] for row in rows[1:] if row])
+        except (ValueError, IndexError):
+            raise ConfigError(f"paddle series {str(path)!r}: a row whose time or position is not a number") from None
+        return cls(tuple(hinge_m), arm_m, data[:, 0], position_scale * data[:, 1])
+
+    @property
+    def reference_point_m(self) -> tuple[float, float, float]:
+        return tuple(self.hinge_m)
+
+    def displacement_m(self, time_s: float) -> float:
+        return float(np.interp(time_s, self.times_s, self.position_m))
+
+    def state(self, time_s: float) -> BodyState:
+        t, x = self.times_s, self.position_m
+        position = self.displacement_m(time_s)
+        if t[0] <= time_s < t[-1]:
+            i = int(np.searchsorted(t, time_s, side="right")) - 1
+            speed = (x[i + 1] - x[i]) / (t[i + 1] - t[i])
+        else:
+            speed = 0.0
+        arm = self.arm_m
+        # theta = atan(X / arm): d theta / dt = arm dX/dt / (arm^2 + X^2)
+        return _turned_about_y(self.hinge_m, math.atan(position / arm), arm * speed / (arm * arm + position * position))
