@@ -117,6 +117,11 @@ def _runnable(name: str):
                       "and a scene of your own runs as fsi run path/to/scene.py or MODULE:ATTRIBUTE")
 
 
+def _validation_recipe(scheme: dict, dp: float, end_time_s: float) -> dict:
+    """What a restart rebuilds a validation case's scene from (kept in its checkpoint)."""
+    return {"kind": "validation", "scheme": scheme, "dp": dp, "end_time_s": end_time_s}
+
+
 def cmd_run(args) -> int:
     """One path for every runnable thing: find it, build its scene (from
     the command line, or from a checkpoint's recipe), run it, summarise."""
@@ -146,7 +151,7 @@ def cmd_run(args) -> int:
             case = get_case(run["name"], **run["scheme"])
             end = args.t_end or run["end_time_s"]
             scene = case.scene(run["dp"], end, run["output_interval_s"])
-            recipe = {"kind": "validation", "scheme": run["scheme"], "dp": run["dp"], "end_time_s": end}
+            recipe = _validation_recipe(run["scheme"], run["dp"], end)
         print(f"{scene.name}: continuing {out} from t = {restart.time_s:.4g} s (step {restart.scalars['step_count']})",
               file=sys.stderr)
     else:
@@ -174,7 +179,7 @@ def cmd_run(args) -> int:
             dp = args.dp if args.dp is not None else case.default_dp()
             end = args.t_end or case.end_time_s()
             scene = case.scene(dp, end, args.output_interval or end / 50)
-            recipe = {"kind": "validation", "scheme": scheme, "dp": dp, "end_time_s": end}
+            recipe = _validation_recipe(scheme, dp, end)
         out = writable_directory(args.out or Path("runs") / scene.name)
     result = run_scene(scene, out, adapter=adapter, progress=sys.stderr.isatty(), checkpoints=_checkpoint_policy(args),
                        restart=restart, recipe=recipe)

@@ -62,6 +62,14 @@ def piston_height_to_stroke(k_m: float, depth_m: float) -> float:
     return 2 * (math.cosh(kd2) - 1) / (math.sinh(kd2) + kd2)
 
 
+def _ramp(time_s: float, ramp_s: float) -> tuple[float, float]:
+    """r(t) = (1 - cos(pi t / T_r)) / 2 over the first T_r, and its rate."""
+    if time_s >= ramp_s:
+        return 1.0, 0.0
+    return (0.5 * (1 - math.cos(math.pi * time_s / ramp_s)),
+            0.5 * math.pi / ramp_s * math.sin(math.pi * time_s / ramp_s))
+
+
 @dataclass(frozen=True)
 class PistonRegularWaves:
     """Piston paddle for first-order regular waves of height H and period T
@@ -73,29 +81,21 @@ class PistonRegularWaves:
     ramp_s: float | None = None           # default: two periods
     gravity_m_s2: float = 9.81
     reference_point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: [1/m] and [m], found once (state() is called several times a step)
+    wave_number_m: float = field(default=0.0, init=False, repr=False, compare=False)
+    stroke_m: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not self.wave_height_m > 0:
             raise ConfigError(f"wave height must be positive, got {self.wave_height_m}")
-        wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
-
-    @property
-    def wave_number_m(self) -> float:
-        return wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
-
-    @property
-    def stroke_m(self) -> float:
-        return self.wave_height_m / piston_height_to_stroke(self.wave_number_m, self.depth_m)
+        k = wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
+        object.__setattr__(self, "wave_number_m", k)
+        object.__setattr__(self, "stroke_m", self.wave_height_m / piston_height_to_stroke(k, self.depth_m))
 
     def state(self, time_s: float) -> BodyState:
         omega = 2 * math.pi / self.period_s
-        ramp_s = self.ramp_s if self.ramp_s is not None else 2 * self.period_s
         half_stroke = 0.5 * self.stroke_m
-        if time_s < ramp_s:
-            ramp = 0.5 * (1 - math.cos(math.pi * time_s / ramp_s))
-            ramp_rate = 0.5 * math.pi / ramp_s * math.sin(math.pi * time_s / ramp_s)
-        else:
-            ramp, ramp_rate = 1.0, 0.0
+        ramp, ramp_rate = _ramp(time_s, self.ramp_s if self.ramp_s is not None else 2 * self.period_s)
         x = ramp * half_stroke * math.sin(omega * time_s)
         u = half_stroke * (ramp_rate * math.sin(omega * time_s) + ramp * omega * math.cos(omega * time_s))
         return BodyState(position_m=np.asarray(self.reference_point_m) + np.array([x, 0.0, 0.0]),
@@ -181,14 +181,6 @@ def flap_height_to_stroke(k_m: float, depth_m: float, hinge_height_m: float = 0.
     return 4 * math.sinh(kd) * shape / (math.sinh(2 * kd) + 2 * kd)
 
 
-def _ramp(time_s: float, ramp_s: float) -> tuple[float, float]:
-    """r(t) = (1 - cos(pi t / T_r)) / 2 over the first T_r, and its rate."""
-    if time_s >= ramp_s:
-        return 1.0, 0.0
-    return (0.5 * (1 - math.cos(math.pi * time_s / ramp_s)),
-            0.5 * math.pi / ramp_s * math.sin(math.pi * time_s / ramp_s))
-
-
 def _turned_about_y(hinge_m, angle_rad: float, rate_rad_s: float) -> BodyState:
     """The pose of a flap turned by angle about the y axis through its hinge (positive: its top towards +x)."""
     return BodyState(position_m=np.asarray(hinge_m, dtype=float),
@@ -210,12 +202,17 @@ class FlapRegularWaves:
     bottom_z_m: float = 0.0
     ramp_s: float | None = None           # default: two periods
     gravity_m_s2: float = 9.81
+    #: [1/m] and [m] (S, the stroke at the still water level), found once
+    wave_number_m: float = field(default=0.0, init=False, repr=False, compare=False)
+    stroke_m: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not self.wave_height_m > 0:
             raise ConfigError(f"wave height must be positive, got {self.wave_height_m}")
-        flap_height_to_stroke(wave_number(self.period_s, self.depth_m, self.gravity_m_s2), self.depth_m,
-                              self.hinge_height_m)
+        k = wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
+        object.__setattr__(self, "wave_number_m", k)
+        object.__setattr__(self, "stroke_m", self.wave_height_m / flap_height_to_stroke(k, self.depth_m,
+                                                                                        self.hinge_height_m))
 
     @property
     def reference_point_m(self) -> tuple[float, float, float]:
@@ -224,15 +221,6 @@ class FlapRegularWaves:
     @property
     def hinge_height_m(self) -> float:
         return self.hinge_m[2] - self.bottom_z_m
-
-    @property
-    def wave_number_m(self) -> float:
-        return wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
-
-    @property
-    def stroke_m(self) -> float:
-        """S [m], the stroke at the still water level."""
-        return self.wave_height_m / flap_height_to_stroke(self.wave_number_m, self.depth_m, self.hinge_height_m)
 
     def state(self, time_s: float) -> BodyState:
         omega = 2 * math.pi / self.period_s

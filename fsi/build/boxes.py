@@ -44,9 +44,9 @@ def filled_box(lower, upper, dp: float, dim: int) -> np.ndarray:
 
 def lattice(lower, upper, dp: float, dim: int) -> np.ndarray:
     """(M, 3) centres of the dp-cells that fit in the box [lower, upper],
-    counted from its lower corner. (fsi.build.solids.lattice_points does this
-    and more, but fsi.build.geometry imports trimesh, which a fluid-only case
-    never loads.)"""
+    counted from its lower corner. (fsi.build.solids.lattice_points lays a
+    lattice centred in a box or on a given origin, but fsi.build.solids
+    imports trimesh, which a fluid-only case never loads.)"""
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
     axes = []

@@ -37,9 +37,14 @@ def scenario_entries() -> dict[str, ScenarioEntry]:
     return entries
 
 
+def is_scene_file(text: str) -> bool:
+    """Whether a scene's source names a file (rather than MODULE:ATTRIBUTE)."""
+    return text.endswith(".py") or ("/" in text and ":" not in text)
+
+
 def is_scene_source(text: str) -> bool:
     """Whether a command-line name is a file or MODULE:ATTRIBUTE rather than a registered name."""
-    return text.endswith(".py") or ":" in text or "/" in text
+    return is_scene_file(text) or ":" in text
 
 
 def get_scenario(name: str) -> ScenarioEntry:
@@ -54,7 +59,7 @@ def get_scenario(name: str) -> ScenarioEntry:
 
 def load_scenario(source: str) -> ScenarioEntry:
     """The ScenarioEntry of a file path or of MODULE:ATTRIBUTE."""
-    if source.endswith(".py") or ("/" in source and ":" not in source):
+    if is_scene_file(source):
         path = Path(source).expanduser().resolve()
         if not path.is_file():
             raise ConfigError(f"scene file {source!r} does not exist")

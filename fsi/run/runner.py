@@ -16,7 +16,7 @@ import numpy as np
 
 from fsi.config import ConfigError, RunControl
 from fsi.run.checkpoint import Checkpoint, CheckpointPolicy, Checkpointer, restore
-from fsi.run.io import RunWriter, json_text, jsonable, parameters_json, write_text_atomic
+from fsi.run.io import RunWriter, json_text, jsonable, write_text_atomic
 from fsi.run.scene import RunRecord, Scene
 from fsi.sph.neighbors import CellList
 from fsi.system import RunSummary, Simulation
@@ -163,8 +163,7 @@ def writable_directory(run_dir: str | Path) -> Path:
 
 def scenario_recipe(scene: Scene, source: str) -> dict:
     """What a restart rebuilds a scenario's scene from: where to find it and its config."""
-    import json
-    return {"kind": "scenario", "source": source, "config": json.loads(parameters_json(scene.config))}
+    return {"kind": "scenario", "source": source, "config": jsonable(scene.config)}
 
 
 def run_scene(scene: Scene, run_dir: str | Path | None = None, adapter: str | None = None, progress: bool = False,

@@ -143,15 +143,16 @@ class FluidRates:
         else:
             order, passes, partners, partner_counts = cells.order, self._passes(cells, state.kind), None, None
         particles, rate_arrays = ParticleArrays.of(state), RateArrays.of(r)
-        grid = GridArrays.of(cells, order)
+        cell_grid = GridArrays.of(cells)
+        grid = cell_grid if pairs is None else GridArrays.of(cells, order)     # the pair list's own order
         for tasks in passes:
             pair_rates(particles, grid, tasks, partners, partner_counts, c, self._laminar_nu, self._diffusion_id,
                        self._y_axis, rate_arrays)
         if len(r.contact_acceleration):
-            contact_rates(self._awake_body_particles(state, awake), particles, GridArrays.of(cells), c, rate_arrays)
-        finish_rates(particles, awake, grid, c, rate_arrays)
+            contact_rates(self._awake_body_particles(state, awake), particles, cell_grid, c, rate_arrays)
+        finish_rates(particles, awake, cell_grid, c, rate_arrays)
         if self.shifting:
-            fill_shifting_velocity(particles, GridArrays.of(cells), c, 1.0 / c.h, self._shifting_coefficient_h,
+            fill_shifting_velocity(particles, cell_grid, c, 1.0 / c.h, self._shifting_coefficient_h,
                                    self._surface_divergence, r.shifting_velocity, r.position_divergence)
         return r
 
