@@ -104,13 +104,10 @@ def _restart(args):
 def _runnable(name: str):
     """('scenario', ScenarioEntry) or ('validation', ValidationCase) for a
     registered name, a scene file or MODULE:ATTRIBUTE."""
-    from fsi.run.registry import get_scenario, is_scene_source, scenario_entries
+    from fsi.run.registry import get_scenario, is_scene_source, scenario_names
     from fsi.validation import case_factories, get_case
-    if is_scene_source(name):
+    if is_scene_source(name) or name in scenario_names():
         return "scenario", get_scenario(name)
-    scenarios = scenario_entries()
-    if name in scenarios:
-        return "scenario", scenarios[name]
     if name in case_factories():
         return "validation", get_case(name)
     raise ConfigError(f"unknown scenario or validation case {name!r}; fsi list shows them all, "

@@ -26,15 +26,26 @@ from fsi.run.scene import ScenarioEntry
 GROUP = "fsi.scenarios"
 
 
+def _points() -> dict:
+    """The entry points of the group by their registered names, none of them loaded."""
+    return {point.name: point for point in sorted(entry_points(group=GROUP), key=lambda p: p.name)}
+
+
+def _loaded(point) -> ScenarioEntry:
+    entry = point.load()
+    if not isinstance(entry, ScenarioEntry):
+        raise ConfigError(f"entry point {point.name!r} of {GROUP} ({point.value}) is not a ScenarioEntry")
+    return dataclasses.replace(entry, source=point.name)
+
+
+def scenario_names() -> list[str]:
+    """The registered scenarios' names, without importing any of them."""
+    return list(_points())
+
+
 def scenario_entries() -> dict[str, ScenarioEntry]:
-    """Every registered scenario, by name, in the order of their names."""
-    entries = {}
-    for point in sorted(entry_points(group=GROUP), key=lambda p: p.name):
-        entry = point.load()
-        if not isinstance(entry, ScenarioEntry):
-            raise ConfigError(f"entry point {point.name!r} of {GROUP} ({point.value}) is not a ScenarioEntry")
-        entries[entry.name] = dataclasses.replace(entry, source=entry.name)
-    return entries
+    """Every registered scenario (each module imported), by name, in the order of their names."""
+    return {name: _loaded(point) for name, point in _points().items()}
 
 
 def is_scene_file(text: str) -> bool:
@@ -51,10 +62,10 @@ def get_scenario(name: str) -> ScenarioEntry:
     """A registered scenario, a user's file or MODULE:ATTRIBUTE (see the module's doc)."""
     if is_scene_source(name):
         return load_scenario(name)
-    entries = scenario_entries()
-    if name not in entries:
-        raise KeyError(f"unknown scenario {name!r}; known: {', '.join(sorted(entries))}")
-    return entries[name]
+    points = _points()
+    if name not in points:
+        raise KeyError(f"unknown scenario {name!r}; known: {', '.join(points)}")
+    return _loaded(points[name])      # that scene's module only
 
 
 def load_scenario(source: str) -> ScenarioEntry:
