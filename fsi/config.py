@@ -38,6 +38,7 @@ class MdbcSlip(str, Enum):
     """The velocity mDBC gives a fixed wall particle (DualSPHysics's SlipMode)."""
     ZERO = "zero"              # its own, zero: DBC's velocity
     FREE_SLIP = "free_slip"    # the fluid's at its ghost node with the normal part reversed
+    NO_SLIP = "no_slip"        # the fluid's at its ghost node reversed: zero on the wall surface
 
 
 class ConfigError(ValueError):

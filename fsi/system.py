@@ -26,6 +26,7 @@ from fsi.bodies.types import RigidBodyAdapter
 from fsi.bodies.coupling import BodyCoupling
 from fsi.sph.neighbors import CellList, GridStorage
 from fsi.sph.particles import ParticleState
+from fsi.sph.periodic import PeriodicImages, bodies_near_faces, wrap_fluid
 from fsi.build.preflight import check_case
 from fsi.sph.rates import FluidRates, Rates
 from fsi.sph.terms.damping import apply_damping
@@ -83,7 +84,12 @@ class Simulation:
         self.parameters = case.parameters
         self.state: ParticleState = case.state
         self.guards = guards or GuardLimits()
-        self.fluid_rates = FluidRates(self.parameters)
+        #: periodic images (fsi.sph.periodic), None in a case without periodic axes. A band of the
+        #: support and a little more: the symplectic midpoint leaves particles up to v dt / 2 past a face
+        self.periodic = PeriodicImages(case.periodic, 1.05 * self.parameters.support_radius_m) \
+            if case.periodic else None
+        # no pair list across a period: the images are made anew at every evaluation
+        self.fluid_rates = FluidRates(self.parameters, pair_list=False if case.periodic else None)
         self.integrator = make_integrator(self.parameters)
         self.time_s = 0.0
         self.step_count = 0
@@ -121,6 +127,8 @@ class Simulation:
         self._timed("integration", self.integrator.advance, self.state, rates, self.time_s, dt, self.evaluate)
         if self.case.damping_zones:                                         # passive absorption
             self._timed("integration", apply_damping, self.state, self.case.damping_zones, dt)
+        if self.periodic is not None:                                       # back through the seam
+            self._timed("integration", wrap_fluid, self.state, self.case.periodic)
         # the coupling's two calls: the bodies advanced once, with wrenches from the
         # rates the fluid update used last (t, or t + dt/2 for symplectic), then
         # the boundary particles placed from the states that step read
@@ -136,14 +144,26 @@ class Simulation:
     def evaluate(self, state: ParticleState, time_s: float) -> Rates:
         """Neighbour search and all pair terms for `state` at `time_s`."""
         self.coupling.place_boundaries(state, time_s)
-        self._timed("neighbours", self._update_neighbours, state)
-        self._timed("coupling", self.coupling.wake_bodies, state, self.cells, self.parameters.support_radius_m,
+        seen = self._with_images(state)          # the state itself unless periodic
+        self._timed("neighbours", self._update_neighbours, seen)
+        self._timed("coupling", self.coupling.wake_bodies, seen, self.cells, self.parameters.support_radius_m,
                     time_s)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
-            self._timed("fluid_forces", apply_mdbc, state, self.cells, self.fluid_rates.constants, self.parameters.dim,
+            self._timed("fluid_forces", apply_mdbc, seen, self.cells, self.fluid_rates.constants, self.parameters.dim,
                         self.parameters.mdbc_slip)
-        self.rates = self._timed("fluid_forces", self.fluid_rates, state, self.cells, self.coupling.awake)
+            if seen is not state:                # the walls' extrapolated values, on the state and the images
+                self.periodic.copy_back(seen, state, ("density", "velocity"))
+                self.periodic.refresh(seen, state.count)
+        rates = self._timed("fluid_forces", self.fluid_rates, seen, self.cells, self.coupling.awake)
+        self.rates = rates if seen is state else rates.head(state.count)
         return self.rates
+
+    def _with_images(self, state: ParticleState) -> ParticleState:
+        """`state` with its periodic images after its rows (fsi.sph.periodic);
+        `state` itself in a case without periodic axes."""
+        if self.periodic is None:
+            return state
+        return self._timed("neighbours", self.periodic.extend, state)
 
     # -- pieces of the pipeline ---------------------------------------------
     def neighbour_grid(self, state: ParticleState, storage: GridStorage | None = None,
@@ -172,9 +192,13 @@ class Simulation:
         every = self.parameters.shepard_every_steps
         if every and (self.step_count + 1) % every == 0:
             def run():
-                self._update_neighbours()
-                self._shepard_work = apply_shepard(self.state, self.cells, self.fluid_rates.constants,
+                seen = self._with_images(self.state)
+                self._update_neighbours(seen)
+                self._shepard_work = apply_shepard(seen, self.cells, self.fluid_rates.constants,
                                                    self._shepard_work)              # and the Verlet history
+                if seen is not self.state:
+                    self.periodic.copy_back(seen, self.state, ("density", "density_previous"))
+                    self.cells = None                # a grid of the images, not of the state
             self._timed("fluid_forces", run)
 
     @property
@@ -188,6 +212,12 @@ class Simulation:
         if needs_attention(self.state, p.reference_density_kg_m3, self.guards, self.case.domain,
                            self._containers, p.particle_spacing_m, p.dim):
             self._check_fluid()
+        if self.periodic is not None and self.coupling.body_count:
+            near = bodies_near_faces(self.case.periodic, self.state, self.parameters.support_radius_m)
+            if len(near):
+                raise SimulationBlowUp(f"body {self.coupling.specs[int(near[0])].name!r} reached a periodic face: "
+                                       "a body crossing a periodic boundary is not supported", self.step_count,
+                                       self.time_s)
         if self.coupling.body_count:
             check_bodies([s.name for s in self.coupling.specs], self.coupling.states, self.case.domain,
                          self.step_count, self.time_s)

@@ -22,6 +22,7 @@ from fsi.config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
 from fsi.sph.particles import NO_GROUP, ParticleKind, ParticleState
+from fsi.sph.periodic import AXIS_NAMES, PeriodicAxis
 from fsi.sph.terms.damping import DampingZone
 from fsi.sph.terms.eos import density_from_pressure
 
@@ -34,6 +35,7 @@ class _Chunk(NamedTuple):
     group: int
     ghost: np.ndarray | None = None        # (M, 3) mDBC ghost offsets [m]; fluid has none
     volume: float | np.ndarray | None = None   # [m^dim] each particle stands for; None: dp^dim
+    box: tuple | None = None               # (lower, upper) [m] of a boundary block, whose ghosts mirror through its faces
 
 
 @dataclass
@@ -56,6 +58,8 @@ class Case:
     fluid_blocks: list = field(default_factory=list)
     #: passive absorption: the fluid's velocity is reduced in each (fsi.sph.terms.damping.DampingZone)
     damping_zones: list = field(default_factory=list)
+    #: periodic boundaries (fsi.sph.periodic.PeriodicAxis), at most one per axis x, y
+    periodic: list = field(default_factory=list)
 
     @property
     def fluid_count(self) -> int:
@@ -81,6 +85,7 @@ class CaseBuilder:
         self._bodies: list[RigidBodySpec] = []
         self._statics: list[tuple[str, object]] = []
         self._damping_zones: list[DampingZone] = []
+        self._periodic: list[PeriodicAxis] = []
         self._tank_slabs: list[tuple[str, np.ndarray, np.ndarray]] = []     # name, lower, upper corner [m]
         self._containers: list[Container] = []
         self._solids: list[tuple[object, int]] = []     # (mesh, its chunk): solids that fluid must not overlap
@@ -186,7 +191,8 @@ class CaseBuilder:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append(_Chunk(points, kind, group,
-                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim)))
+                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim),
+                                   box=(lower, upper)))
         self._name_structure(name)
         return group
 
@@ -198,6 +204,19 @@ class CaseBuilder:
         overlimit_m [m] past it; reduction_per_s [1/s] the largest rate. The
         end of a wave flume, so that waves are absorbed rather than reflected."""
         self._damping_zones.append(DampingZone(tuple(start_m), tuple(end_m), overlimit_m, reduction_per_s))
+        return self
+
+    def add_periodic(self, axis: str, lower_m: float, upper_m: float) -> "CaseBuilder":
+        """Make the case periodic along `axis` ("x", or "y" in 3D) over
+        [lower_m, upper_m) [m] (fsi.sph.periodic): fluid leaving one face
+        comes back through the other, and neighbours are found across the
+        seam. The period is a whole number of dp, nothing solid lies outside
+        the interval along the axis (build floors and walls along it with
+        add_boundary_block over [lower_m, upper_m)), and no body comes within
+        the kernel support of a face: each refused when the case is run."""
+        if axis not in AXIS_NAMES:
+            raise ConfigError(f"a periodic axis is 'x' or 'y', got {axis!r}")
+        self._periodic.append(PeriodicAxis(AXIS_NAMES[axis], float(lower_m), float(upper_m)))
         return self
 
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
@@ -318,9 +337,22 @@ class CaseBuilder:
                 if in_walls.any():
                     self._chunks[i] = chunk._replace(points=chunk.points[~in_walls])
 
+    def _mirror_ghosts_off_periodic_faces(self) -> None:
+        """A boundary block that runs along a periodic axis has no face across
+        it (the seam is inside the wall): its ghost nodes mirror through the
+        other faces only."""
+        periodic = {a.axis for a in self._periodic}
+        if not periodic:
+            return
+        for i, chunk in enumerate(self._chunks):
+            if chunk.box is not None:
+                ghost = _ghost_offsets_inside_box(chunk.points, *chunk.box, self.parameters.dim, skip=periodic)
+                self._chunks[i] = chunk._replace(ghost=ghost)
+
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
         self._keep_fluid_out_of_tank_walls()
+        self._mirror_ghosts_off_periodic_faces()
         water_shares = self._fit_fluid_to_solids()
         if not any(chunk.kind == ParticleKind.FLUID and len(chunk.points) for chunk in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
@@ -329,7 +361,7 @@ class CaseBuilder:
         structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
                       for name, chunks in self._structure_chunks.items()}
         mdbc = p.wall_treatment == WallTreatment.MDBC
-        for i, (points, kind, group, ghost, volume) in enumerate(self._chunks):
+        for i, (points, kind, group, ghost, volume, _) in enumerate(self._chunks):
             volume = water_shares.get(i, volume)
             masses.append(np.full(len(points), p.particle_mass_kg) if volume is None
                           else np.broadcast_to(p.reference_density_kg_m3 * volume, (len(points),)))
@@ -356,12 +388,13 @@ class CaseBuilder:
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
                     bodies=list(self._bodies), statics=list(self._statics) + slabs, structures=structures,
                     containers=list(self._containers), fluid_blocks=list(self._fluid_blocks),
-                    damping_zones=list(self._damping_zones))
+                    damping_zones=list(self._damping_zones), periodic=list(self._periodic))
 
 
-def _ghost_offsets_inside_box(points, lower, upper, dim) -> np.ndarray:
-    """Mirror each particle of a solid block through its nearest face."""
-    axes = [0, 2] if dim == 2 else [0, 1, 2]
+def _ghost_offsets_inside_box(points, lower, upper, dim, skip=()) -> np.ndarray:
+    """Mirror each particle of a solid block through its nearest face (of
+    those across the axes not in `skip`)."""
+    axes = [d for d in ([0, 2] if dim == 2 else [0, 1, 2]) if d not in skip]
     offsets = np.zeros_like(points)
     best = np.full(len(points), np.inf)
     for d in axes:

@@ -59,6 +59,8 @@ def check_case(case, memory_bytes: int | None = None) -> None:
     check_inside_domain(case)
     check_sound_speed(case)
     check_bodies_clear(case)
+    check_periodic(case)
+    check_damping_zones(case)
     check_memory(case, memory_bytes)
     warn_light_bodies(case)
 
@@ -106,8 +108,15 @@ def check_sound_speed(case) -> None:
     fluid = case.state.fluid
     if not fluid.any():
         return
-    g = float(np.linalg.norm(p.gravity_m_s2))
-    height = float(np.ptp(case.state.position[fluid, 2])) + p.particle_spacing_m
+    # the head builds up along gravity, but not along a periodic axis (a
+    # body force along a periodic channel drives a flow, fsi.validation.poiseuille)
+    gravity = np.array(p.gravity_m_s2, dtype=float)
+    for axis in getattr(case, "periodic", ()):
+        gravity[axis.axis] = 0.0
+    g = float(np.linalg.norm(gravity))
+    if g == 0.0:
+        return
+    height = float(np.ptp(case.state.position[fluid] @ (gravity / g))) + p.particle_spacing_m
     c0 = p.sound_speed_m_s
     compression = g * height / c0 ** 2
     if compression > MAX_HYDROSTATIC_COMPRESSION:
@@ -145,6 +154,36 @@ def check_bodies_clear(case) -> None:
             raise ConfigError(f"body {spec.name!r} overlaps {what} at the start ({len(inside)} of its particles "
                               f"inside it, e.g. at {state.position[other].round(4).tolist()} m): move it clear, "
                               "touching at most")
+
+
+def check_periodic(case) -> None:
+    """Periodic axes (fsi.sph.periodic) on a lattice that closes at the
+    seam, with nothing solid across them and no body at their faces."""
+    periodic = getattr(case, "periodic", None)
+    if not periodic:
+        return
+    from fsi.sph.periodic import periodic_problems
+    p = case.parameters
+    problems = periodic_problems(periodic, case.state, p.particle_spacing_m, p.support_radius_m, p.dim,
+                                 {i: spec.name for i, spec in enumerate(case.bodies)})
+    if problems:
+        raise ConfigError(f"case {case.name!r}: " + "; ".join(problems))
+
+
+def check_damping_zones(case) -> None:
+    """No body inside a damping zone: the zone would brake the water about
+    it (and a body's motion is the backend's to damp)."""
+    zones = getattr(case, "damping_zones", None)
+    body = case.state.kind == ParticleKind.BODY_BOUNDARY
+    if not zones or not body.any():
+        return
+    for zone in zones:
+        inside = zone.reduction(case.state.position[body]) > 0.0
+        if inside.any():
+            group = int(case.state.group[body][inside][0])
+            raise ConfigError(f"case {case.name!r}: body {case.bodies[group].name!r} lies in the damping zone "
+                              f"from {list(zone.start_m)} to {list(zone.end_m)} m ({int(inside.sum())} of its "
+                              "particles): move the zone past the body, or the body out of it")
 
 
 def estimated_draft_m(spec, dim: int, rho0: float) -> float | None:

@@ -94,6 +94,13 @@ class Rates:
                    np.zeros((n if bodies else 0, 3), single),
                    np.zeros((n if shifting else 0, 3), single), np.zeros(n if shifting else 0, single))
 
+    def head(self, n: int) -> "Rates":
+        """The first n rows, as views (the real particles of a state with
+        periodic images after them, fsi.sph.periodic); an array kept empty stays empty."""
+        return Rates(*(array[:n] if len(array) else array for array in (
+            self.acceleration, self.density_rate, self.xsph_velocity, self.signal_speed,
+            self.contact_acceleration, self.shifting_velocity, self.position_divergence)))
+
 
 class FluidRates:
     """Evaluates Rates for a state; owns its work arrays between steps."""

@@ -3,6 +3,14 @@
     dt_f  = min_a sqrt(h / |f_a|)                          (force condition)
     dt_cv = min_a h / (c_a + max_b |mu_ab|)                (Courant + viscous)
     dt    = CFL min(dt_f, dt_cv)
+    dt    = min(dt, 0.125 h^2 / nu0)                       (laminar viscosity, Morris et al. 1997, Eq. 28)
+
+The last is the explicit diffusion limit of the laminar term
+(fsi.sph.terms.laminar): the flows it governs (a Poiseuille channel) are
+diffusion-dominated and run with the symplectic integrator, since Verlet's
+leapfrog v^{n+1} = v^{n-1} + 2 dt a^n amplifies a diffusion mode at any dt
+(measured on the Poiseuille channel at 20 particles across: Verlet blew up
+at 3e-4 s, a half of the limit, and held at 1e-4 s only by its Euler steps).
 
 f_a over fluid particles (gravity included); c_a + max_b |mu_ab| over all
 particles that interact (Rates.signal_speed)."""
@@ -17,6 +25,8 @@ from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.sph.rates import Rates
 
 FLUID = int(ParticleKind.FLUID)
+#: the largest nu0 dt / h^2 of an explicit step of the laminar term (Morris et al. 1997)
+VISCOUS_NUMBER = 0.125
 
 
 @njit(cache=True, parallel=True)
@@ -49,4 +59,7 @@ def stable_time_step(parameters: SPHParameters, state: ParticleState, rates: Rat
     f_max = math.sqrt(force2)
     dt_force = math.sqrt(h / f_max) if f_max > 0 else math.inf
     dt_courant = h / signal
-    return parameters.cfl_number * min(dt_force, dt_courant)
+    dt = parameters.cfl_number * min(dt_force, dt_courant)
+    if parameters.laminar_viscosity_m2_s > 0.0:
+        dt = min(dt, VISCOUS_NUMBER * h * h / parameters.laminar_viscosity_m2_s)
+    return dt

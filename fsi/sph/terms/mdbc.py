@@ -24,7 +24,11 @@ its ghost node, the Shepard mean v_g = sum V_a v_a W / sum V_a W, with the
 normal part reversed: v_k = v_g - 2 (v_g . n) n, n the unit vector from k to
 its ghost. The SPH mean of fluid and wall velocity then has no normal part at
 the wall surface (no penetration) and the wall imposes no tangential shear
-(free slip). A fluid particle approaching the wall sees twice its normal
+(free slip). With "no_slip" it takes v_k = 2 v_wall - v_g = -v_g (the
+fixed wall at rest; English et al. 2021, Eq. 21): the velocity goes to
+zero on the wall surface halfway between k and its ghost, where DBC's zero
+wall velocity puts the no-slip point about dp/2 into the wall (a Poiseuille
+channel 20 dp wide then runs 11 % fast, fsi.validation.poiseuille). A fluid particle approaching the wall sees twice its normal
 speed in the continuity equation, so the wall's resistance builds as the
 fluid arrives rather than once it is compressed against the wall: in the
 Lobovsky dam break at dp = 5 mm the gauge's first-contact reading went from
@@ -52,6 +56,8 @@ FIXED = int(ParticleKind.FIXED_BOUNDARY)
 #: below this kernel sum at the ghost node (a full support gives 1) the
 #: linear fit is ill-posed and the Shepard mean is used
 MINIMUM_KERNEL_SUM = 0.5
+ZERO_MODE, FREE_SLIP_MODE, NO_SLIP_MODE = 0, 1, 2
+SLIP_MODES = {MdbcSlip.ZERO: ZERO_MODE, MdbcSlip.FREE_SLIP: FREE_SLIP_MODE, MdbcSlip.NO_SLIP: NO_SLIP_MODE}
 
 
 @njit(cache=True, inline="always")
@@ -83,9 +89,10 @@ def _solve4(matrix, rhs):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_slip):
+def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mode):
     """Overwrite the density of every boundary particle that has a ghost node,
-    and with free_slip the velocity of the fixed ones (module docstring).
+    and with slip_mode FREE_SLIP_MODE or NO_SLIP_MODE the velocity of the
+    fixed ones (module docstring).
     ghost_offset (N, 3) m; particles, grid and constants: fsi.sph.groups."""
     position, velocity, density, mass, kind = (particles.position, particles.velocity, particles.density,
                                                particles.mass, particles.kind)
@@ -113,9 +120,11 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
                                                       shape, cell)
         matrix = np.zeros((4, 4))
         rhs = np.zeros(4)
-        vx = 0.0              # sum V_a v_a W, for free slip
+        vx = 0.0              # sum V_a v_a W, for free slip and no slip
         vy = 0.0
         vz = 0.0
+        # no slip: the fit's right-hand sides for each velocity component, sum V_a v_a (W, grad W)
+        velocity_rhs = np.zeros((3, 4)) if slip_mode == NO_SLIP_MODE else np.zeros((0, 4))
         for row in range(row_count(shape, reach)):
             dy, dz = row_offsets(row, shape, reach)
             start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
@@ -141,10 +150,16 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
                 grad = (f * sx, f * sy, f * sz)
                 matrix[0, 0] += volume * w
                 rhs[0] += m_a * w
-                if free_slip:
+                if slip_mode != ZERO_MODE:
                     vx += volume * w * velocity[a, 0]
                     vy += volume * w * velocity[a, 1]
                     vz += volume * w * velocity[a, 2]
+                if slip_mode == NO_SLIP_MODE:
+                    for c in range(3):
+                        v_a = volume * velocity[a, c]
+                        velocity_rhs[c, 0] += v_a * w
+                        for i in range(3):
+                            velocity_rhs[c, i + 1] += v_a * grad[i]
                 for i in range(3):
                     matrix[0, i + 1] += volume * s[i] * w
                     matrix[i + 1, 0] += volume * grad[i]
@@ -152,6 +167,7 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
                     for j in range(3):
                         matrix[i + 1, j + 1] += volume * grad[i] * s[j]
         kernel_sum = matrix[0, 0]
+        fitted = matrix
         if kernel_sum <= 0.0:
             extrapolated = rho0
         else:
@@ -165,6 +181,7 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
                         matrix[i, 2] = 0.0
                     matrix[2, 2] = 1.0
                     rhs[2] = 0.0
+                fitted = matrix.copy()       # _solve4 works in place; no slip solves it again
                 if _solve4(matrix, rhs):
                     # rho_k = rho_g + (r_k - r_g) . grad rho_g, with r_k - r_g = -offset
                     extrapolated = rhs[0] - (gx * rhs[1] + gy * rhs[2] + gz * rhs[3]) / h
@@ -172,11 +189,28 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, free_sl
                     if not (0.5 * shepard < extrapolated < 1.5 * shepard):
                         extrapolated = shepard
         density[k] = max(extrapolated, rho0)
-        if free_slip and kind[k] == FIXED:
+        if slip_mode != ZERO_MODE and kind[k] == FIXED:
             if kernel_sum > 0.0:          # the Shepard mean at the ghost node (zero where no fluid is)
                 vx /= kernel_sum
                 vy /= kernel_sum
                 vz /= kernel_sum
+            if slip_mode == NO_SLIP_MODE:
+                # v_g by the same first-order fit as the density where it is well posed (the
+                # Shepard mean of a one-sided support overstates the velocity a wall shears),
+                # then v_k = 2 v_wall - v_g with the wall at rest: zero on the surface, halfway
+                ghost_velocity = np.array([vx, vy, vz])
+                if kernel_sum >= MINIMUM_KERNEL_SUM:
+                    for c in range(3 if dim == 3 else 2):
+                        component = 2 if (dim == 2 and c == 1) else c
+                        solved = velocity_rhs[component].copy()
+                        if dim == 2:
+                            solved[2] = 0.0
+                        if _solve4(fitted.copy(), solved):
+                            ghost_velocity[component] = solved[0]
+                velocity[k, 0] = -ghost_velocity[0]
+                velocity[k, 1] = -ghost_velocity[1]
+                velocity[k, 2] = -ghost_velocity[2]
+                continue
             # v_k = v_g - 2 (v_g . n) n, with n = offset / |offset|
             twice_normal = 2.0 * (vx * gx + vy * gy + vz * gz) / (gx * gx + gy * gy + gz * gz)
             velocity[k, 0] = vx - twice_normal * gx
@@ -189,4 +223,4 @@ def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO
         raise ConfigError("mDBC walls need ghost nodes, and this case was built without them: "
                           "build it with wall_treatment='mdbc' instead of changing the scheme afterwards")
     mdbc_boundary_density(ParticleArrays.of(state), state.ghost_offset, GridArrays.of(cells), constants, dim,
-                          slip == MdbcSlip.FREE_SLIP)
+                          SLIP_MODES[MdbcSlip(slip)])
