@@ -192,6 +192,15 @@ def cmd_plot(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    if args.open_boundaries:
+        from fsi.workflows.bench.open_boundaries import open_boundary_cost, print_open_boundary_cost
+        result = open_boundary_cost()
+        if args.json:
+            from fsi.run.io import json_text
+            print(json_text(result))
+        else:
+            print_open_boundary_cost(result)
+        return 0
     from fsi.workflows.bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
     threads = tuple(int(t) for t in args.threads.split(","))
     cases = tuple(args.cases.split(","))
@@ -356,6 +365,8 @@ def main(argv=None) -> int:
     bench.add_argument("--repeats", type=int, default=1,
                        help="measure everything R times in interleaved rounds and keep each row's fastest "
                             "(on a shared machine single runs of one measurement spread by 10-50 %%)")
+    bench.add_argument("--open-boundaries", action="store_true",
+                       help="instead: the cost of inlets and outlets, open_channel2d with and without them")
     bench.set_defaults(handler=cmd_bench)
 
     members = commands.add_parser("ensemble", help="many runs of a scenario over its config, on Dask")

@@ -27,10 +27,12 @@ from fsi.bodies.coupling import BodyCoupling
 from fsi.sph.neighbors import CellList, GridStorage
 from fsi.sph.particles import ParticleState
 from fsi.sph.periodic import PeriodicImages, bodies_near_faces, wrap_fluid
+from fsi.sph.open_boundary import OpenBoundaries
 from fsi.build.preflight import check_case
 from fsi.sph.rates import FluidRates, Rates
 from fsi.sph.terms.damping import apply_damping
-from fsi.sph.terms.mdbc import apply_mdbc
+from fsi.sph.terms.mdbc import EXTRAPOLATE_MODE, apply_mdbc, mdbc_boundary_density
+from fsi.sph.groups import GridArrays, ParticleArrays
 from fsi.sph.terms.shepard import apply_shepard
 from fsi.sph.timestep import stable_time_step
 
@@ -88,6 +90,9 @@ class Simulation:
         #: support and a little more: the symplectic midpoint leaves particles up to v dt / 2 past a face
         self.periodic = PeriodicImages(case.periodic, 1.05 * self.parameters.support_radius_m) \
             if case.periodic else None
+        #: inlet and outlet buffers (fsi.sph.open_boundary), None in a closed case
+        self.open_boundaries = OpenBoundaries(case.open_boundaries, self.parameters, self.state) \
+            if case.open_boundaries else None
         # no pair list across a period: the images are made anew at every evaluation
         self.fluid_rates = FluidRates(self.parameters, pair_list=False if case.periodic else None)
         self.integrator = make_integrator(self.parameters)
@@ -134,6 +139,9 @@ class Simulation:
         # the boundary particles placed from the states that step read
         self._timed("coupling", self.coupling.advance, self.state, self.rates, dt)                  # Eq. 14, backend
         self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
+        if self.open_boundaries is not None:                                # buffers moved, crossings converted
+            if self._timed("integration", self.open_boundaries.advance, self.state, self.time_s + dt, dt):
+                self.cells = self.rates = None     # rows added or removed
         self._filter_density()                                              # Shepard every M steps
         self.time_s += dt
         self.step_count += 1
@@ -148,6 +156,9 @@ class Simulation:
         self._timed("neighbours", self._update_neighbours, seen)
         self._timed("coupling", self.coupling.wake_bodies, seen, self.cells, self.parameters.support_radius_m,
                     time_s)
+        if self.open_boundaries is not None:     # the buffers' imposed and extrapolated values
+            self._timed("fluid_forces", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
+                        self.parameters.dim, time_s, self._extrapolate_buffers)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
             self._timed("fluid_forces", apply_mdbc, seen, self.cells, self.fluid_rates.constants, self.parameters.dim,
                         self.parameters.mdbc_slip)
@@ -157,6 +168,12 @@ class Simulation:
         rates = self._timed("fluid_forces", self.fluid_rates, seen, self.cells, self.coupling.awake)
         self.rates = rates if seen is state else rates.head(state.count)
         return self.rates
+
+    def _extrapolate_buffers(self, state: ParticleState, cells: CellList, ghost_offset: np.ndarray) -> None:
+        """Density and velocity of the buffer particles with a ghost offset,
+        by the mDBC fit at their mirror points (fsi.sph.terms.mdbc)."""
+        mdbc_boundary_density(ParticleArrays.of(state), ghost_offset, GridArrays.of(cells), self.fluid_rates.constants,
+                              self.parameters.dim, EXTRAPOLATE_MODE)
 
     def _with_images(self, state: ParticleState) -> ParticleState:
         """`state` with its periodic images after its rows (fsi.sph.periodic);
@@ -253,6 +270,7 @@ class Simulation:
                 "excluded_fluid": self.excluded_fluid, "initial_fluid": self.initial_fluid,
                 "last_dt": self.last_dt, "next_output_s": self.next_output_s,
                 "leaked_identities": sorted(self.leaked_identities),
+                "open_boundaries": None if self.open_boundaries is None else self.open_boundaries.ledger.as_dict(),
                 "integrator_steps": getattr(self.integrator, "steps_taken", None)}
 
     def pair_list_arrays(self) -> dict[str, np.ndarray]:
@@ -275,6 +293,9 @@ class Simulation:
                      "next_output_s"):
             setattr(self, name, scalars[name])
         self.leaked_identities = set(scalars["leaked_identities"])
+        if self.open_boundaries is not None and scalars.get("open_boundaries") is not None:
+            for name, value in scalars["open_boundaries"].items():
+                setattr(self.open_boundaries.ledger, name, value)
         if scalars["integrator_steps"] is not None:
             self.integrator.steps_taken = scalars["integrator_steps"]
         self.cells = self.rates = None

@@ -15,6 +15,14 @@ Yaris's flotation depth, 0.58 m at full scale (UFD-stability model, Bayon et
 al. 2023, in ufd_stability_model_car_limit_states.csv): its cabin floods, so
 that depth, not its dry mass over its closed volume, is what holds it down.
 
+The flood comes either from the dam break (inflow = "dam_break") or through
+an inlet at the car park's entrance (inflow = "hydrograph", fsi.sph.open_boundary):
+the depth and velocity a shallow-water flood model or a river gauge hands a
+risk study, as a CSV of t [s], u [m/s], h [m] at lab scale
+(hydrograph_file), or, without a file, a flood that rises smoothly over
+inflow_rise_s to inflow_depth_full_m at inflow_velocity_full_m_s (full
+scale) and then holds. The car park's back wall stays; the water fills it.
+
 Per car the run reports the drift, the maximum speed, when it started to
 move and what moved it (the flow, or another car already touching it), and
 the local depth and velocity upstream of it at that moment, scaled to full
@@ -38,6 +46,7 @@ from fsi.config import ConfigError, SPHParameters, dam_break_sound_speed
 from fsi.build.geometry import polygon_prism
 from fsi.run.measurements import BodyGaps, SurfaceGauges
 from fsi.run.scene import RunRecord, Scene, ScenarioEntry
+from fsi.sph.hydrograph import Hydrograph
 
 #: the car's side profile, (x / length, z / height) counter-clockwise
 PROFILE = ((0.0, 0.05), (0.04, 0.0), (0.96, 0.0), (1.0, 0.05), (1.0, 0.5), (0.8, 0.56),
@@ -64,6 +73,11 @@ class CarParkConfig:
     filled_cars: bool = True                   # boundary particles through the whole car: no void for
                                                # fluid that a fast impact pushes through the DBC layers
     parked_until_wet: bool = True              # cars cost nothing until the water reaches them (fsi.bodies.coupling)
+    inflow: str = "dam_break"                  # or "hydrograph": an inlet at x = 0 instead of the reservoir
+    hydrograph_file: str = ""                  # CSV of t [s], u [m/s], h [m], lab scale; "" for the ramp below
+    inflow_depth_full_m: float = 0.6           # the ramped flood's depth at the entrance [m], full scale
+    inflow_velocity_full_m_s: float = 1.5      # and its velocity [m/s], full scale
+    inflow_rise_s: float = 0.5                 # its rise from dry, half a cosine [s] lab time
 
 
 def car_mesh(config: CarParkConfig, rear_x_m: float, dp: float):
@@ -121,22 +135,48 @@ def criteria(vehicle: str = "small passenger vehicle") -> dict:
     raise KeyError(f"no Shand (2011) criteria for {vehicle!r}")
 
 
+def inflow_hydrograph(config: CarParkConfig) -> Hydrograph:
+    """The inlet's flood at lab scale: the CSV's, or the smooth rise."""
+    if config.hydrograph_file:
+        flood = Hydrograph.from_csv(config.hydrograph_file)
+        if flood.depth_m is None:
+            raise ConfigError(f"car_park: the hydrograph {config.hydrograph_file} needs a depth column h: the "
+                              "car park starts dry, so there is no water for the inlet to take its level from")
+        return flood
+    for name in ("inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s"):
+        if not getattr(config, name) > 0:
+            raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
+    t = np.linspace(0.0, config.inflow_rise_s, 21)
+    rise = 0.5 * (1.0 - np.cos(np.pi * t / config.inflow_rise_s))
+    return Hydrograph(tuple(t), tuple(rise * config.inflow_velocity_full_m_s / math.sqrt(config.scale)),
+                      tuple(rise * config.inflow_depth_full_m / config.scale), source="car_park's ramp")
+
+
 def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     for name in ("reservoir_length_m", "reservoir_height_m", "car_park_length_m", "scale", "car_length_full_m",
                  "car_height_full_m", "flotation_depth_full_m"):
         if not getattr(config, name) > 0:
             raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
+    if config.inflow not in ("dam_break", "hydrograph"):
+        raise ConfigError(f"car_park: inflow is 'dam_break' or 'hydrograph', got {config.inflow!r}")
     dp = config.particle_spacing_m
     # whole spacings, so that any water level or dp builds (an ensemble varies them)
     h0 = whole_spacings(config.reservoir_height_m, dp)
     reservoir_length = whole_spacings(config.reservoir_length_m, dp)
     floor_length = whole_spacings(config.car_park_length_m, dp)
+    flood = inflow_hydrograph(config) if config.inflow == "hydrograph" else None
+    if flood is not None:
+        # the flood's own depth sets the walls and the sound speed (a dam break of that depth is the fastest it gets)
+        h0 = whole_spacings(max(max(flood.depth_m or (0.0,)), 2 * dp), dp)
     parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=dam_break_sound_speed(h0),
                                artificial_viscosity_alpha=config.artificial_viscosity_alpha,
                                density_diffusion=config.density_diffusion)
     builder = CaseBuilder(parameters)
-    builder.add_fluid_block((0, 0, 0), (reservoir_length, 0, h0))
-    builder.add_tank((0, 0, 0), (floor_length, 0, 2 * h0))
+    if flood is None:
+        builder.add_fluid_block((0, 0, 0), (reservoir_length, 0, h0))
+        builder.add_tank((0, 0, 0), (floor_length, 0, 2 * h0))
+    else:
+        _flood_entrance(builder, parameters, flood, floor_length, 2 * h0)
     mass = car_mass_per_metre(config, parameters.reference_density_kg_m3)
     for i, x in enumerate(config.car_front_positions_m):
         builder.add_body(f"car{i}", car_mesh(config, x, dp), mass_kg=mass, friction=config.friction,
@@ -153,6 +193,20 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
 
     return Scene("car_park", case, config, config.end_time_s, config.output_interval_s, config.sample_interval_s,
                  [gaps, flow, depth], summarise)
+
+
+def _flood_entrance(builder: CaseBuilder, parameters: SPHParameters, flood: Hydrograph, floor_length_m: float,
+                    height_m: float) -> None:
+    """An inlet at x < 0 feeding the car park, its floor run under the inlet
+    and a back wall at floor_length_m (no left wall: the flood comes in
+    there). A first column of water one dp wide at x = 0, one dp deep, so
+    that the case has fluid at t = 0 (the inlet's level is its own)."""
+    dp, layers = parameters.particle_spacing_m, parameters.wall_layers
+    buffer = math.ceil(parameters.support_radius_m / dp) * dp
+    builder.add_boundary_block((-2 * buffer, 0, -layers * dp), (floor_length_m + layers * dp, 0, 0))
+    builder.add_boundary_block((floor_length_m, 0, 0), (floor_length_m + layers * dp, 0, height_m))
+    builder.add_inlet((-buffer, 0, 0), (0, 0, height_m), "+x", velocity_m_s=flood, depth_m=flood)
+    builder.add_fluid_block((0, 0, 0), (dp, 0, dp))
 
 
 def _car_table(record: RunRecord, config: CarParkConfig, gaps: BodyGaps, flow_name: str,

@@ -23,6 +23,7 @@ from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
 from fsi.sph.particles import NO_GROUP, ParticleKind, ParticleState
 from fsi.sph.periodic import AXIS_NAMES, PeriodicAxis
+from fsi.build.open_boundaries import INLET, OUTLET, initial_buffer_points, make_open_boundary
 from fsi.sph.terms.damping import DampingZone
 from fsi.sph.terms.eos import density_from_pressure
 
@@ -60,6 +61,8 @@ class Case:
     damping_zones: list = field(default_factory=list)
     #: periodic boundaries (fsi.sph.periodic.PeriodicAxis), at most one per axis x, y
     periodic: list = field(default_factory=list)
+    #: inlet and outlet buffer zones (fsi.sph.open_boundary.OpenBoundary); buffer particles of zone i have group i
+    open_boundaries: list = field(default_factory=list)
 
     @property
     def fluid_count(self) -> int:
@@ -86,6 +89,7 @@ class CaseBuilder:
         self._statics: list[tuple[str, object]] = []
         self._damping_zones: list[DampingZone] = []
         self._periodic: list[PeriodicAxis] = []
+        self._open_boundaries = []
         self._tank_slabs: list[tuple[str, np.ndarray, np.ndarray]] = []     # name, lower, upper corner [m]
         self._containers: list[Container] = []
         self._solids: list[tuple[object, int]] = []     # (mesh, its chunk): solids that fluid must not overlap
@@ -219,6 +223,40 @@ class CaseBuilder:
         self._periodic.append(PeriodicAxis(AXIS_NAMES[axis], float(lower_m), float(upper_m)))
         return self
 
+    def add_inlet(self, lower, upper, flow: str = "+x", velocity_m_s=0.0, depth_m=None) -> "CaseBuilder":
+        """An inlet buffer zone (fsi.sph.open_boundary) filling the box
+        [lower, upper], at least a kernel support thick along `flow` ("+x",
+        "-x"; "+y", "-y" in 3D), its open plane the box's downstream face.
+        velocity_m_s [m/s] along `flow`: a number, a function of t [s] or a
+        Hydrograph (fsi.sph.hydrograph; its depth column, where it has one,
+        is the depth unless depth_m is given). depth_m [m] above the box's
+        floor (its lower z): a number, a function of t, a Hydrograph, or
+        None for the level of the fluid next to the plane. Build the floor
+        (and side walls) under and beside the box with add_boundary_block."""
+        from fsi.sph.hydrograph import Hydrograph
+        if depth_m is None and isinstance(velocity_m_s, Hydrograph) and velocity_m_s.depth_m is not None:
+            depth_m = velocity_m_s
+        name = f"inlet {len(self._open_boundaries)}"
+        self._open_boundaries.append(make_open_boundary(INLET, lower, upper, flow, velocity_m_s, depth_m,
+                                                        self.parameters, name))
+        return self
+
+    def add_outlet(self, lower, upper, flow: str = "+x", depth_m=None, non_reflecting=None) -> "CaseBuilder":
+        """An outlet buffer zone filling the box [lower, upper], its open
+        plane the box's upstream face: fluid that crosses it becomes buffer,
+        moves with the velocity extrapolated from the fluid and leaves the
+        run past the box's far face. Its density is hydrostatic below
+        depth_m (a level to hold, as for add_inlet) or, with None, below the
+        fluid's level at its plane. non_reflecting=(U0, h0) [m/s, m], the
+        base flow: the velocity follows that level by the shallow-water
+        characteristic entering the outlet, u = U0 + 2 (sqrt(g h) -
+        sqrt(g h0)), so that a long wave (a flood) leaves without reflection
+        and the level is the upstream end's to set."""
+        name = f"outlet {len(self._open_boundaries)}"
+        self._open_boundaries.append(make_open_boundary(OUTLET, lower, upper, flow, None, depth_m,
+                                                        self.parameters, name, riemann_base=non_reflecting))
+        return self
+
     def add_structure(self, mesh, motion: PrescribedMotion | None = None, layers: int | None = None,
                       name: str | None = None) -> int:
         """A fixed (or, with a motion law, moving) solid from a trimesh mesh:
@@ -349,6 +387,18 @@ class CaseBuilder:
                 ghost = _ghost_offsets_inside_box(chunk.points, *chunk.box, self.parameters.dim, skip=periodic)
                 self._chunks[i] = chunk._replace(ghost=ghost)
 
+    def _fill_open_boundaries(self) -> None:
+        """Each open boundary's buffer below its level at t = 0, once (a
+        second build does not fill it again)."""
+        if not self._open_boundaries or any(chunk.kind == ParticleKind.BUFFER for chunk in self._chunks):
+            return
+        fluid = [chunk.points for chunk in self._chunks if chunk.kind == ParticleKind.FLUID]
+        fluid = np.concatenate(fluid) if fluid else np.zeros((0, 3))
+        for index, boundary in enumerate(self._open_boundaries):
+            # without a depth, to the fluid's level beside it (nothing where no fluid reaches it yet)
+            self._chunks.append(_Chunk(initial_buffer_points(boundary, fluid, self.parameters),
+                                       ParticleKind.BUFFER, index))
+
     def build(self, name: str, domain: DomainBounds | None = None, hydrostatic: bool = True) -> Case:
         p = self.parameters
         self._keep_fluid_out_of_tank_walls()
@@ -356,6 +406,7 @@ class CaseBuilder:
         water_shares = self._fit_fluid_to_solids()
         if not any(chunk.kind == ParticleKind.FLUID and len(chunk.points) for chunk in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
+        self._fill_open_boundaries()
         positions, kinds, groups, densities, ghosts, masses = [], [], [], [], [], []
         starts = np.cumsum([0] + [len(chunk.points) for chunk in self._chunks])
         structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
@@ -388,7 +439,8 @@ class CaseBuilder:
         return Case(name=name, parameters=p, state=state, domain=domain, motions=dict(self._motions),
                     bodies=list(self._bodies), statics=list(self._statics) + slabs, structures=structures,
                     containers=list(self._containers), fluid_blocks=list(self._fluid_blocks),
-                    damping_zones=list(self._damping_zones), periodic=list(self._periodic))
+                    damping_zones=list(self._damping_zones), periodic=list(self._periodic),
+                    open_boundaries=list(self._open_boundaries))
 
 
 def _ghost_offsets_inside_box(points, lower, upper, dim, skip=()) -> np.ndarray:

@@ -60,6 +60,7 @@ def check_case(case, memory_bytes: int | None = None) -> None:
     check_sound_speed(case)
     check_bodies_clear(case)
     check_periodic(case)
+    check_open_boundaries(case)
     check_damping_zones(case)
     check_memory(case, memory_bytes)
     warn_light_bodies(case)
@@ -166,6 +167,17 @@ def check_periodic(case) -> None:
     p = case.parameters
     problems = periodic_problems(periodic, case.state, p.particle_spacing_m, p.support_radius_m, p.dim,
                                  {i: spec.name for i, spec in enumerate(case.bodies)})
+    if problems:
+        raise ConfigError(f"case {case.name!r}: " + "; ".join(problems))
+
+
+def check_open_boundaries(case) -> None:
+    """Inlets and outlets inside the domain, not combined with periodic axes."""
+    boundaries = getattr(case, "open_boundaries", None)
+    if not boundaries:
+        return
+    from fsi.build.open_boundaries import open_boundary_problems
+    problems = open_boundary_problems(boundaries, case.domain, getattr(case, "periodic", None))
     if problems:
         raise ConfigError(f"case {case.name!r}: " + "; ".join(problems))
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from fsi.config import ConfigError, RunControl
+from fsi.run.boundary_flow import OpenBoundaryFlow
 from fsi.run.checkpoint import Checkpoint, CheckpointPolicy, Checkpointer, restore
 from fsi.run.io import RunWriter, json_text, jsonable, write_text_atomic
 from fsi.run.scene import RunRecord, Scene
@@ -25,10 +26,11 @@ from fsi.system import RunSummary, Simulation
 class _Sampler:
     """Observer: body rows every step, instrument rows every sample interval."""
 
-    def __init__(self, scene: Scene, writer: RunWriter | None):
+    def __init__(self, scene: Scene, writer: RunWriter | None, measurements: list):
         self.scene = scene
         self.writer = writer
-        self.series: dict[str, dict[str, list]] = {m.name: {} for m in scene.measurements}
+        self.measurements = measurements          # the scene's, and the runner's own (open boundaries)
+        self.series: dict[str, dict[str, list]] = {m.name: {} for m in measurements}
         self.bodies: dict[str, list] = {}
         self._next = 0.0
         self._last_sample_s: float | None = None
@@ -40,20 +42,21 @@ class _Sampler:
                 self.bodies.setdefault(key, []).append(value)
             if self.writer is not None:
                 self.writer.append_series("/bodies", row)
-        if simulation.time_s < self._next - 1e-12 or not self.scene.measurements:
+        if simulation.time_s < self._next - 1e-12 or not self.measurements:
             return
         self._next += self.scene.sample_interval_s
         self.sample(simulation)
 
     def finish(self, simulation: Simulation) -> None:
         """The instruments at the run's last state too, so that every series ends where the run ended."""
-        if self.scene.measurements and self._last_sample_s != simulation.time_s:
+        if self.measurements and self._last_sample_s != simulation.time_s:
             self.sample(simulation)
 
     def sample(self, simulation: Simulation) -> None:
         self._last_sample_s = simulation.time_s
-        cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
-        for measurement in self.scene.measurements:
+        cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m) \
+            if self.scene.measurements else None
+        for measurement in self.measurements:
             row = {"time_s": simulation.time_s}
             row.update(measurement.sample(simulation, cells))
             for key, value in row.items():
@@ -121,6 +124,8 @@ class RunResult:
     passed: bool | None = None
     #: what a result that combines several runs keeps of each (validation cases that are not one run)
     notes: dict = field(default_factory=dict)
+    #: a case with inlets or outlets: mass in and out and the balance (fsi.run.boundary_flow); None where closed
+    open_boundaries: dict | None = None
 
     def phase_shares(self) -> dict[str, float]:
         """Each phase's share of the run's wall time, 'other' the remainder."""
@@ -142,6 +147,8 @@ class RunResult:
             values.update(metrics=self.metrics, reference=self.reference, passed=self.passed)
         if self.notes:
             values["notes"] = self.notes
+        if self.open_boundaries is not None:
+            values["open_boundaries"] = self.open_boundaries
         return jsonable(values)
 
     def to_json(self, indent: int | None = None) -> str:
@@ -186,7 +193,8 @@ def run_scene(scene: Scene, run_dir: str | Path | None = None, adapter: str | No
         h5_path = run_dir / f"{scene.name}.h5"
         writer = (RunWriter(h5_path, case, config=scene.config, seed=scene.seed) if restart is None
                   else RunWriter.resume(h5_path, case, restart.time_s))
-    sampler = _Sampler(scene, writer)
+    own = [OpenBoundaryFlow(simulation)] if simulation.open_boundaries is not None else []
+    sampler = _Sampler(scene, writer, list(scene.measurements) + own)
     observers = [sampler] + ([scene.recorder] if scene.recorder is not None else [])
     summary = None
     try:
@@ -215,17 +223,21 @@ def run_scene(scene: Scene, run_dir: str | Path | None = None, adapter: str | No
                 simulation.step_count, simulation.time_s, 0.0, simulation.removed_fluid, "interrupted"))
     series, bodies = sampler.stacked()
     record = RunRecord(case, summary, series, bodies, run_dir, scene.recorder)
-    headline = {}
-    for measurement in scene.measurements:
+    headline, boundary_flow = {}, None
+    for measurement in sampler.measurements:
         if measurement.name in series:
-            headline.update(measurement.headline(series[measurement.name]))
+            values = measurement.headline(series[measurement.name])
+            if isinstance(measurement, OpenBoundaryFlow):
+                boundary_flow = values
+            else:
+                headline.update(values)
     if scene.summarise is not None:
         headline.update(scene.summarise(record))
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"
     result = RunResult(scene.name, status, particles, summary.steps, summary.sim_time_s, summary.wall_s,
                        case.parameters.particle_spacing_m, case.parameters.dim, headline, run_dir,
                        summary.removed_fluid, summary.excluded_fluid, summary.leaked_fluid,
-                       *fluid_at_start, simulation.timings.as_dict())
+                       *fluid_at_start, simulation.timings.as_dict(), open_boundaries=boundary_flow)
     if scene.judge is not None:
         verdict = scene.judge(record)
         result.metrics, result.reference = verdict.metrics, verdict.reference
@@ -263,6 +275,11 @@ def print_summary(result: RunResult, stream=None) -> None:
     for key, value in scalars.items():
         shown = f"{value:.4g}" if isinstance(value, float) else str(value)
         print(f"  {key:<{width}}{shown}", file=stream)
+    if result.open_boundaries is not None:
+        flow = result.open_boundaries
+        print(f"  open boundaries: mass in {flow['mass_in_kg']:.4g} kg, out {flow['mass_out_kg']:.4g} kg, "
+              f"fluid {flow['fluid_mass_start_kg']:.4g} -> {flow['fluid_mass_end_kg']:.4g} kg, "
+              f"unaccounted {flow['mass_balance_kg']:.3g} kg", file=stream)
     if result.passed is not None:
         print("  passed" if result.passed else "  NOT passed", file=stream)
     if result.run_dir is not None:

@@ -20,6 +20,7 @@ from fsi.sph.terms.viscosity import mu
 FLUID = int(ParticleKind.FLUID)
 BODY = int(ParticleKind.BODY_BOUNDARY)
 FIXED = int(ParticleKind.FIXED_BOUNDARY)
+BUFFER = int(ParticleKind.BUFFER)
 
 
 @njit(cache=True)
@@ -84,8 +85,8 @@ def contact_rates(awake_body_particles, particles, grid, constants, rates):
                                            dy, dz, reach, radius_cells)
             for k in range(start, end):
                 b = order[k]
-                if kind[b] == FLUID or (kind[b] == BODY and group[b] == group[a]):
-                    continue                      # the fluid's pairs are pair_rates'; its own body none
+                if kind[b] == FLUID or kind[b] == BUFFER or (kind[b] == BODY and group[b] == group[a]):
+                    continue                      # the fluid's pairs are pair_rates'; its own body none; a buffer is water
                 rx = xa - position[b, 0]
                 ry = ya - position[b, 1]
                 rz = za - position[b, 2]

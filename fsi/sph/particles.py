@@ -17,6 +17,7 @@ class ParticleKind(IntEnum):
     FIXED_BOUNDARY = 1     # DBC wall that never moves
     MOVING_BOUNDARY = 2    # DBC wall with prescribed motion (gate, piston)
     BODY_BOUNDARY = 3      # DBC particles of a body moved by the fluid
+    BUFFER = 4             # an inlet's or outlet's buffer (fsi.sph.open_boundary): values imposed or extrapolated
 
 
 NO_GROUP = -1
@@ -144,6 +145,15 @@ class ParticleState:
                 _permute_rows_in_place(array.reshape(count, -1), order, visited)
             else:
                 setattr(self, name, np.ascontiguousarray(array[order]))
+
+    def append(self, rows: dict[str, np.ndarray]) -> None:
+        """New particles after the last row: `rows` gives each array's rows
+        (an optional array kept empty stays empty, and needs none)."""
+        count = self.count
+        self.row_revision += 1
+        for name, array in self._arrays():
+            if len(array) == count:
+                setattr(self, name, np.concatenate([array, np.asarray(rows[name], dtype=array.dtype)]))
 
     def keep(self, mask: np.ndarray) -> None:
         """Drop the particles where mask is False."""

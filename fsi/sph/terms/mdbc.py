@@ -57,6 +57,9 @@ FIXED = int(ParticleKind.FIXED_BOUNDARY)
 #: linear fit is ill-posed and the Shepard mean is used
 MINIMUM_KERNEL_SUM = 0.5
 ZERO_MODE, FREE_SLIP_MODE, NO_SLIP_MODE = 0, 1, 2
+#: an open boundary's outlet buffer (fsi.sph.open_boundary): v_k = v_g, the fluid's velocity carried out
+EXTRAPOLATE_MODE = 3
+BUFFER = int(ParticleKind.BUFFER)
 SLIP_MODES = {MdbcSlip.ZERO: ZERO_MODE, MdbcSlip.FREE_SLIP: FREE_SLIP_MODE, MdbcSlip.NO_SLIP: NO_SLIP_MODE}
 
 
@@ -124,7 +127,8 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mo
         vy = 0.0
         vz = 0.0
         # no slip: the fit's right-hand sides for each velocity component, sum V_a v_a (W, grad W)
-        velocity_rhs = np.zeros((3, 4)) if slip_mode == NO_SLIP_MODE else np.zeros((0, 4))
+        fit_velocity = slip_mode == NO_SLIP_MODE or slip_mode == EXTRAPOLATE_MODE
+        velocity_rhs = np.zeros((3, 4)) if fit_velocity else np.zeros((0, 4))
         for row in range(row_count(shape, reach)):
             dy, dz = row_offsets(row, shape, reach)
             start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z,
@@ -154,7 +158,7 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mo
                     vx += volume * w * velocity[a, 0]
                     vy += volume * w * velocity[a, 1]
                     vz += volume * w * velocity[a, 2]
-                if slip_mode == NO_SLIP_MODE:
+                if fit_velocity:
                     for c in range(3):
                         v_a = volume * velocity[a, c]
                         velocity_rhs[c, 0] += v_a * w
@@ -189,15 +193,16 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mo
                     if not (0.5 * shepard < extrapolated < 1.5 * shepard):
                         extrapolated = shepard
         density[k] = max(extrapolated, rho0)
-        if slip_mode != ZERO_MODE and kind[k] == FIXED:
+        if slip_mode != ZERO_MODE and (kind[k] == FIXED or kind[k] == BUFFER):
             if kernel_sum > 0.0:          # the Shepard mean at the ghost node (zero where no fluid is)
                 vx /= kernel_sum
                 vy /= kernel_sum
                 vz /= kernel_sum
-            if slip_mode == NO_SLIP_MODE:
+            if fit_velocity:
                 # v_g by the same first-order fit as the density where it is well posed (the
                 # Shepard mean of a one-sided support overstates the velocity a wall shears),
-                # then v_k = 2 v_wall - v_g with the wall at rest: zero on the surface, halfway
+                # then no slip: v_k = 2 v_wall - v_g with the wall at rest, zero on the surface,
+                # halfway; an outlet buffer: v_k = v_g
                 ghost_velocity = np.array([vx, vy, vz])
                 if kernel_sum >= MINIMUM_KERNEL_SUM:
                     for c in range(3 if dim == 3 else 2):
@@ -207,9 +212,10 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mo
                             solved[2] = 0.0
                         if _solve4(fitted.copy(), solved):
                             ghost_velocity[component] = solved[0]
-                velocity[k, 0] = -ghost_velocity[0]
-                velocity[k, 1] = -ghost_velocity[1]
-                velocity[k, 2] = -ghost_velocity[2]
+                sign = -1.0 if slip_mode == NO_SLIP_MODE else 1.0
+                velocity[k, 0] = sign * ghost_velocity[0]
+                velocity[k, 1] = sign * ghost_velocity[1]
+                velocity[k, 2] = sign * ghost_velocity[2]
                 continue
             # v_k = v_g - 2 (v_g . n) n, with n = offset / |offset|
             twice_normal = 2.0 * (vx * gx + vy * gy + vz * gz) / (gx * gx + gy * gy + gz * gz)

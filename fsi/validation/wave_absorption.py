@@ -1,0 +1,219 @@
+"""Regular waves in a flume that ends in a damping zone (Altomare et al.
+2017, fsi.sph.terms.damping), against the same flume closed by a wall: the
+reflection coefficient by the two-gauge method of Goda & Suzuki (1976).
+
+A piston (Biesel's transfer function, fsi.bodies.waves) makes waves of
+height H and period T in water of depth d. Two gauges a quarter wavelength
+apart (kΔx = π/2, far from the method's singular spacings kΔx = nπ) stand
+between the paddle and the zone. At the wave frequency ω each gauge's
+elevation is fitted as Re(Z_j e^{iωt}) over the judged window; with
+Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} the two gauges give the incident and
+reflected amplitudes and reflection = |a_R| / |a_I|.
+
+The judged window begins once the wave reflected at the end of the closed
+flume has come back past the gauges at the group velocity, and ends before
+that wave, re-reflected by the paddle (which has no active absorption),
+returns to them. The damped flume: reflection <= 0.10; the closed flume's
+figure is reported beside it (near 1 for a wall).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fsi.bodies.waves import PistonRegularWaves, wave_number
+from fsi.build.boxes import whole_spacings
+from fsi.build.case import Case, CaseBuilder
+from fsi.config import GuardLimits
+from fsi.run.measurements import SurfaceGauges
+from fsi.run.runner import RunResult, run_scene
+from fsi.run.scene import Scene
+from fsi.sph.neighbors import CellList
+from fsi.validation.common import Recorder, ValidationCase, case_parameters
+
+REFLECTION_TOLERANCE = 0.10
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class WaveAbsorptionConfig:
+    depth_m: float = 0.15
+    wave_height_m: float = 0.03
+    period_s: float = 1.0
+    gauge_x_m: float = 1.5               # the first gauge; the second a quarter wavelength further
+    damping_start_m: float = 2.5         # the zone's start; full damping one wavelength further
+    overlimit_wavelengths: float = 0.5   # full damping on past its end, to the flume's end wall
+    reduction_per_s: float = 10.0        # beta (DualSPHysics's default)
+    particles_in_depth: int = 12
+    sound_speed_over_wave_speed: float = 10.0     # c0 / sqrt(g d): Mach number of the orbital velocity 0.02
+    sample_interval_s: float = 0.02
+
+    @property
+    def wave_number_m(self) -> float:
+        return wave_number(self.period_s, self.depth_m, GRAVITY)
+
+    @property
+    def wavelength_m(self) -> float:
+        return 2 * math.pi / self.wave_number_m
+
+    @property
+    def group_velocity_m_s(self) -> float:
+        kd = self.wave_number_m * self.depth_m
+        return 0.5 * (1 + 2 * kd / math.sinh(2 * kd)) * self.wavelength_m / self.period_s
+
+    @property
+    def flume_end_m(self) -> float:
+        return self.damping_start_m + (1.0 + self.overlimit_wavelengths) * self.wavelength_m
+
+
+def reflection_two_gauges(t: np.ndarray, elevation_1: np.ndarray, elevation_2: np.ndarray, omega: float,
+                          k: float, x_1: float, x_2: float) -> tuple[float, float, float]:
+    """(reflection, |a_I|, |a_R|) from two gauges at x_1 and x_2 [m] (Goda &
+    Suzuki 1976): each series fitted as A cos(ωt) + B sin(ωt) + C by least
+    squares, Z = A - iB, then Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
+    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
+    amplitudes = []
+    for series in (elevation_1, elevation_2):
+        (a, b, _), *_ = np.linalg.lstsq(basis, series, rcond=None)
+        amplitudes.append(a - 1j * b)
+    system = np.array([[np.exp(-1j * k * x_1), np.exp(1j * k * x_1)],
+                       [np.exp(-1j * k * x_2), np.exp(1j * k * x_2)]])
+    incident, reflected = np.linalg.solve(system, np.array(amplitudes))
+    return float(abs(reflected) / abs(incident)), float(abs(incident)), float(abs(reflected))
+
+
+class WaveAbsorption2D(ValidationCase):
+    name = "wave_absorption2d"
+    dims = (2,)
+    description = "regular waves into a damping zone (Altomare et al. 2017) and into a wall: two-gauge reflection"
+    not_one_run = ("wave_absorption2d compares two runs (the flume with its damping zone and closed by a wall), "
+                   "not one run: fsi validate wave_absorption2d runs and compares them")
+
+    def __init__(self, config: WaveAbsorptionConfig = WaveAbsorptionConfig(), **scheme):
+        self.config = config
+        self.scheme = scheme
+
+    def in_dimension(self, dim: int) -> "WaveAbsorption2D":
+        if dim != 2:
+            raise ValueError("wave_absorption2d is a 2D case")
+        return self
+
+    def default_dp(self) -> float:
+        return self.config.depth_m / self.config.particles_in_depth
+
+    def gauges_m(self) -> tuple[float, float]:
+        return self.config.gauge_x_m, self.config.gauge_x_m + 0.25 * self.config.wavelength_m
+
+    def window_s(self) -> tuple[float, float]:
+        """From the wall's reflection back past the second gauge (after the
+        two-period ramp) to its re-reflection from the paddle reaching the first."""
+        c = self.config
+        ramp = 2 * c.period_s
+        end = c.flume_end_m
+        first, second = self.gauges_m()
+        start = ramp + (2 * end - second) / c.group_velocity_m_s
+        stop = (2 * end + first) / c.group_velocity_m_s
+        return start, max(stop, start + c.period_s)
+
+    def end_time_s(self) -> float:
+        return self.window_s()[1]
+
+    def build(self, dp: float, damped: bool = True) -> Case:
+        c = self.config
+        parameters = case_parameters(self.scheme, dim=2, particle_spacing_m=dp,
+                                     sound_speed_m_s=c.sound_speed_over_wave_speed * math.sqrt(GRAVITY * c.depth_m))
+        piston = PistonRegularWaves(c.wave_height_m, c.period_s, c.depth_m)
+        layers = parameters.wall_layers
+        back = -layers * dp - whole_spacings(0.5 * piston.stroke_m + dp, dp)      # room for the backstroke
+        end = whole_spacings(c.flume_end_m, dp)
+        top = whole_spacings(2.5 * c.depth_m, dp)
+        builder = CaseBuilder(parameters)
+        builder.add_tank((back - dp, 0, 0), (end, 0, top))
+        builder.add_fluid_block((0, 0, 0), (end, 0, c.depth_m))
+        builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=piston, name="paddle")
+        if damped:
+            full = c.damping_start_m + c.wavelength_m
+            builder.add_damping_zone((c.damping_start_m, 0, 0), (full, 0, 0), overlimit_m=end - full + dp,
+                                     reduction_per_s=c.reduction_per_s)
+        return builder.build(f"{self.name}_{'damped' if damped else 'closed'}")
+
+    def _gauge_recorder(self, case: Case) -> Recorder:
+        top = 3.0 * self.config.depth_m
+        gauges = SurfaceGauges("gauges", np.array([[x, 0.0] for x in self.gauges_m()]), 0.0, top)
+
+        def measure(simulation):
+            cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
+            elevation = gauges.sample(simulation, cells)["elevation_m"] - self.config.depth_m
+            return {"eta_1_m": float(elevation[0]), "eta_2_m": float(elevation[1])}
+
+        return Recorder(measure, self.config.sample_interval_s)
+
+    def recorder(self, case: Case) -> Recorder:
+        return self._gauge_recorder(case)
+
+    def _one(self, dp: float, damped: bool, end_time_s: float, progress: bool):
+        case = self.build(dp, damped)
+        recorder = self._gauge_recorder(case)
+        scene = Scene(name=case.name, case=case, config=self.config, end_time_s=end_time_s, output_interval_s=None,
+                      sample_interval_s=math.inf, guards=GuardLimits(), recorder=recorder)
+        return run_scene(scene, progress=progress), recorder
+
+    def reflection(self, recorder: Recorder) -> tuple[float, float, float]:
+        c = self.config
+        t = recorder.column("time_s")
+        start, stop = self.window_s()
+        window = (t >= start) & (t <= stop)
+        if window.sum() < 4:                    # a run cut shorter than the window: its last period
+            window = t >= t[-1] - c.period_s
+        x_1, x_2 = self.gauges_m()
+        return reflection_two_gauges(t[window], recorder.column("eta_1_m")[window],
+                                     recorder.column("eta_2_m")[window], 2 * math.pi / c.period_s,
+                                     c.wave_number_m, x_1, x_2)
+
+    def run(self, dp=None, end_time_s=None, progress=False, plot_path=None, adapter=None) -> RunResult:
+        c = self.config
+        dp = dp if dp is not None else self.default_dp()
+        end = end_time_s or self.end_time_s()
+        (damped, damped_gauges), (closed, closed_gauges) = (self._one(dp, flag, end, progress) for flag in (True, False))
+        reflection, incident, reflected = self.reflection(damped_gauges)
+        closed_reflection, closed_incident, _ = self.reflection(closed_gauges)
+        metrics = {"reflection": reflection, "reflection_closed": closed_reflection,
+                   "incident_height_m": 2 * incident, "incident_height_closed_m": 2 * closed_incident,
+                   "incident_height_error": abs(2 * incident - c.wave_height_m) / c.wave_height_m,
+                   "window_s": list(self.window_s())}
+        if plot_path is not None:
+            self._plot(damped_gauges, closed_gauges, Path(plot_path))
+        runs = (damped, closed)
+        status = "completed" if all(r.status == "completed" for r in runs) else \
+            "; ".join(r.status for r in runs if r.status != "completed")
+        return RunResult(
+            name=self.name, status=status, particles=damped.particles, steps=sum(r.steps for r in runs),
+            sim_time_s=end, wall_s=sum(r.wall_s for r in runs), dp=dp, dim=2, metrics=metrics,
+            removed_fluid=sum(r.removed_fluid for r in runs), excluded_fluid=sum(r.excluded_fluid for r in runs),
+            leaked_fluid=sum(r.leaked_fluid for r in runs),
+            reference={"reflection": f"<= {REFLECTION_TOLERANCE} (Goda & Suzuki 1976, the damped flume)",
+                       "reflection_closed": "reported: the flume closed by a wall"},
+            passed=status == "completed" and reflection <= REFLECTION_TOLERANCE and end >= self.end_time_s() - 1e-9,
+            notes={"damped_wall_s": damped.wall_s, "closed_wall_s": closed.wall_s})
+
+    def _plot(self, damped: Recorder, closed: Recorder, path: Path) -> None:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        figure, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+        start, stop = self.window_s()
+        for axis, recorder, title in ((axes[0], damped, "damping zone"), (axes[1], closed, "closed by a wall")):
+            t = recorder.column("time_s")
+            axis.plot(t, recorder.column("eta_1_m"), label="gauge 1")
+            axis.plot(t, recorder.column("eta_2_m"), label="gauge 2 (L/4 further)")
+            axis.axvspan(start, stop, color="0.9")
+            axis.set(ylabel="elevation [m]", title=f"{self.name}: {title}")
+            axis.grid(alpha=0.3)
+            axis.legend(loc="upper left")
+        axes[1].set(xlabel="t [s] (judged: shaded)")
+        figure.tight_layout()
+        figure.savefig(path, dpi=120)
+        plt.close(figure)
