@@ -43,13 +43,18 @@ class WaveAbsorptionConfig:
     depth_m: float = 0.15
     wave_height_m: float = 0.03
     period_s: float = 1.0
-    gauge_x_m: float = 1.5               # the first gauge; the second a quarter wavelength further
-    damping_start_m: float = 2.5         # the zone's start; full damping one wavelength further
+    #: the first gauge; the second a quarter wavelength further. Far enough from the paddle that the
+    #: wall's reflection, ramped up as the incident waves were, is whole at the gauges for a period
+    #: before the paddle re-reflects it
+    gauge_x_m: float = 2.6
+    damping_start_m: float = 3.5         # the zone's start; full damping one wavelength further
     overlimit_wavelengths: float = 0.5   # full damping on past its end, to the flume's end wall
     reduction_per_s: float = 10.0        # beta (DualSPHysics's default)
     particles_in_depth: int = 12
     sound_speed_over_wave_speed: float = 10.0     # c0 / sqrt(g d): Mach number of the orbital velocity 0.02
     sample_interval_s: float = 0.02
+    #: Monaghan's alpha: at 0.1 (the solver's default) the waves lost 42 % of their height by the gauges
+    artificial_viscosity_alpha: float = 0.01
 
     @property
     def wave_number_m(self) -> float:
@@ -108,13 +113,15 @@ class WaveAbsorption2D(ValidationCase):
         return self.config.gauge_x_m, self.config.gauge_x_m + 0.25 * self.config.wavelength_m
 
     def window_s(self) -> tuple[float, float]:
-        """From the wall's reflection back past the second gauge (after the
-        two-period ramp) to its re-reflection from the paddle reaching the first."""
+        """From the wall's reflection, whole (past the paddle's two-period
+        ramp, twice: the reflected train ramps up as the incident one did),
+        back past the second gauge, to its re-reflection from the paddle
+        reaching the first, at the group velocity."""
         c = self.config
         ramp = 2 * c.period_s
         end = c.flume_end_m
         first, second = self.gauges_m()
-        start = ramp + (2 * end - second) / c.group_velocity_m_s
+        start = 2 * ramp + (2 * end - second) / c.group_velocity_m_s
         stop = (2 * end + first) / c.group_velocity_m_s
         return start, max(stop, start + c.period_s)
 
@@ -124,7 +131,8 @@ class WaveAbsorption2D(ValidationCase):
     def build(self, dp: float, damped: bool = True) -> Case:
         c = self.config
         parameters = case_parameters(self.scheme, dim=2, particle_spacing_m=dp,
-                                     sound_speed_m_s=c.sound_speed_over_wave_speed * math.sqrt(GRAVITY * c.depth_m))
+                                     sound_speed_m_s=c.sound_speed_over_wave_speed * math.sqrt(GRAVITY * c.depth_m),
+                                     artificial_viscosity_alpha=c.artificial_viscosity_alpha)
         piston = PistonRegularWaves(c.wave_height_m, c.period_s, c.depth_m)
         layers = parameters.wall_layers
         back = -layers * dp - whole_spacings(0.5 * piston.stroke_m + dp, dp)      # room for the backstroke
