@@ -24,6 +24,7 @@ from fsi.memory import release_freed_memory
 from fsi.bodies.backends import DEFAULT_BACKEND, make_adapter
 from fsi.bodies.types import RigidBodyAdapter
 from fsi.bodies.coupling import BodyCoupling
+from fsi.sph.interpolation import WET_FRACTION, surface_elevation
 from fsi.sph.neighbors import CellList, GridStorage
 from fsi.sph.particles import ParticleState
 from fsi.sph.periodic import PeriodicImages, bodies_near_faces, wrap_fluid
@@ -118,6 +119,10 @@ class Simulation:
         elif adapter is None or isinstance(adapter, str):
             adapter = make_adapter(adapter or DEFAULT_BACKEND, gravity_m_s2=self.parameters.gravity_m_s2)
         self._containers = container_table(case.containers)
+        #: motions that read the fluid (fsi.bodies.absorption.AbsorbingPiston): name -> motion
+        self.absorbers = {name: motion for name, motion in case.motions.items() if hasattr(motion, "observe")}
+        for motion in self.absorbers.values():
+            motion.reset()                   # a fresh run starts uncorrected
         self.coupling = BodyCoupling(case, adapter)
         self.coupling.place_boundaries(self.state, 0.0)
         release_freed_memory()           # what building the case left in the heap
@@ -138,6 +143,8 @@ class Simulation:
         # rates the fluid update used last (t, or t + dt/2 for symplectic), then
         # the boundary particles placed from the states that step read
         self._timed("coupling", self.coupling.advance, self.state, self.rates, dt)                  # Eq. 14, backend
+        if self.absorbers:                                                  # active absorption at paddles
+            self._timed("coupling", self._absorb, self.time_s + dt, dt)
         self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
         if self.open_boundaries is not None:                                # buffers moved, crossings converted
             if self._timed("integration", self.open_boundaries.advance, self.state, self.time_s + dt, dt):
@@ -168,6 +175,20 @@ class Simulation:
         rates = self._timed("fluid_forces", self.fluid_rates, seen, self.cells, self.coupling.awake)
         self.rates = rates if seen is state else rates.head(state.count)
         return self.rates
+
+    def _absorb(self, time_s: float, dt: float) -> None:
+        """Each absorbing paddle reads the elevation in front of its face
+        (on the step's grid, as a wave gauge reads it: fsi.sph.interpolation)
+        and corrects its motion to time_s."""
+        state, cells, c = self.state, self.cells, self.fluid_rates.constants
+        elevation = np.empty(1)
+        for motion in self.absorbers.values():
+            column = np.array([[motion.gauge_x_m(time_s - dt), 0.0]])
+            surface_elevation(column, np.array([self.case.domain.lower_m[2]]), np.array([self.case.domain.upper_m[2]]),
+                              0.25 * self.parameters.particle_spacing_m, state.position, state.density, state.mass,
+                              state.kind, cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape,
+                              cells.reach, c.h, c.alpha_d, c.kernel_id, WET_FRACTION, elevation)
+            motion.observe(float(elevation[0]) - motion.level_m(), time_s, dt)
 
     def _extrapolate_buffers(self, state: ParticleState, cells: CellList, ghost_offset: np.ndarray) -> None:
         """Density and velocity of the buffer particles with a ghost offset,
@@ -271,6 +292,8 @@ class Simulation:
                 "last_dt": self.last_dt, "next_output_s": self.next_output_s,
                 "leaked_identities": sorted(self.leaked_identities),
                 "open_boundaries": None if self.open_boundaries is None else self.open_boundaries.ledger.as_dict(),
+                "absorbers": {name: [m.correction_m, m.correction_velocity_m_s, [list(row) for row in m.history]]
+                              for name, m in self.absorbers.items()},
                 "integrator_steps": getattr(self.integrator, "steps_taken", None)}
 
     def pair_list_arrays(self) -> dict[str, np.ndarray]:
@@ -296,6 +319,10 @@ class Simulation:
         if self.open_boundaries is not None and scalars.get("open_boundaries") is not None:
             for name, value in scalars["open_boundaries"].items():
                 setattr(self.open_boundaries.ledger, name, value)
+        for name, (correction, velocity, history) in scalars.get("absorbers", {}).items():
+            motion = self.absorbers[name]
+            motion.correction_m, motion.correction_velocity_m_s = correction, velocity
+            motion.history = [tuple(row) for row in history]
         if scalars["integrator_steps"] is not None:
             self.integrator.steps_taken = scalars["integrator_steps"]
         self.cells = self.rates = None

@@ -17,15 +17,9 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
-from fsi.sph.interpolation import kernel_sums
-from fsi.sph.neighbors import CellList, cell_containing
+from fsi.sph.interpolation import WET_FRACTION, kernel_sums, surface_elevation
+from fsi.sph.neighbors import CellList
 from fsi.run.probes import pressure_at
-
-#: sum_b V_b W at which a point counts as wet: half a kernel's worth of fluid,
-#: the free-surface criterion of DualSPHysics's GaugeSwl (masslimit 0.5 of the
-#: full-support sum). A lone droplet (V W(0) < 0.5) does not count.
-WET_FRACTION = 0.5
-
 
 class Measurement(Protocol):
     name: str
@@ -36,34 +30,6 @@ class Measurement(Protocol):
 
     def headline(self, series: dict[str, np.ndarray]) -> dict[str, float]:
         """Headline numbers from the whole series (columns stacked along time)."""
-
-
-@njit(cache=True)
-def _surface_elevation(columns_xy, z_bottom, z_top, step, position, density, mass, kind,
-                       cell_start, order, origin, cell_size, shape, reach, h, alpha_d, kernel_id, wet_fraction,
-                       result):
-    """For each vertical line, the highest z in [z_bottom, z_top] whose fluid
-    volume fraction sum_b V_b W reaches wet_fraction, linearly interpolated
-    between samples `step` apart; NaN where the whole line is dry."""
-    for g in range(columns_xy.shape[0]):
-        x = columns_xy[g, 0]
-        y = columns_xy[g, 1]
-        result[g] = np.nan
-        above = 0.0
-        z = z_top[g]
-        while z >= z_bottom[g] - 1e-12:
-            cell = cell_containing(x, y, z, origin, cell_size, shape)
-            _, fraction, _ = kernel_sums(x, y, z, cell, position, density, mass, kind, density, True,
-                                         cell_start, order, shape, reach, h, alpha_d, kernel_id)
-            if fraction >= wet_fraction:
-                if z < z_top[g]:
-                    # between this wet sample and the dry one above it
-                    result[g] = z + step * (fraction - wet_fraction) / max(fraction - above, 1e-12)
-                else:
-                    result[g] = z
-                break
-            above = fraction
-            z -= step
 
 
 @dataclass
@@ -106,7 +72,7 @@ class SurfaceGauges:
         c = simulation.fluid_rates.constants
         step = 0.25 * simulation.parameters.particle_spacing_m
         elevation = np.empty(len(self.columns_xy))
-        _surface_elevation(self.columns_xy, self.ground_z_m, np.full(len(self.columns_xy), self.top_z_m), step,
+        surface_elevation(self.columns_xy, self.ground_z_m, np.full(len(self.columns_xy), self.top_z_m), step,
                            state.position, state.density, state.mass, state.kind,
                            cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
                            c.h, c.alpha_d, c.kernel_id, WET_FRACTION, elevation)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from numba import njit
 
 from fsi.sph.kernels import kernel_value
-from fsi.sph.neighbors import row_count, row_offsets, row_range
+from fsi.sph.neighbors import cell_containing, row_count, row_offsets, row_range
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -44,3 +46,37 @@ def kernel_sums(x, y, z, cell, position, density, mass, kind, values, fluid_only
             volume_sum += volume_w
             value_sum += values[b] * volume_w
     return mass_sum, volume_sum, value_sum
+
+
+#: sum_b V_b W at which a point counts as wet: half a kernel's worth of fluid,
+#: the free-surface criterion of DualSPHysics's GaugeSwl (masslimit 0.5 of the
+#: full-support sum). A lone droplet (V W(0) < 0.5) does not count.
+WET_FRACTION = 0.5
+
+
+@njit(cache=True)
+def surface_elevation(columns_xy, z_bottom, z_top, step, position, density, mass, kind,
+                      cell_start, order, origin, cell_size, shape, reach, h, alpha_d, kernel_id, wet_fraction,
+                      result):
+    """For each vertical line, the highest z in [z_bottom, z_top] whose fluid
+    volume fraction sum_b V_b W reaches wet_fraction, linearly interpolated
+    between samples `step` apart; NaN where the whole line is dry."""
+    for g in range(columns_xy.shape[0]):
+        x = columns_xy[g, 0]
+        y = columns_xy[g, 1]
+        result[g] = np.nan
+        above = 0.0
+        z = z_top[g]
+        while z >= z_bottom[g] - 1e-12:
+            cell = cell_containing(x, y, z, origin, cell_size, shape)
+            _, fraction, _ = kernel_sums(x, y, z, cell, position, density, mass, kind, density, True,
+                                         cell_start, order, shape, reach, h, alpha_d, kernel_id)
+            if fraction >= wet_fraction:
+                if z < z_top[g]:
+                    # between this wet sample and the dry one above it
+                    result[g] = z + step * (fraction - wet_fraction) / max(fraction - above, 1e-12)
+                else:
+                    result[g] = z
+                break
+            above = fraction
+            z -= step

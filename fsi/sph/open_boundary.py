@@ -140,6 +140,8 @@ class OpenBoundaries:
                                          phase_m=[0.0] * len(self.boundaries),
                                          rows=[self._rows_held(state, i) for i in range(len(self.boundaries))])
         self._ghost = np.zeros((0, 3))
+        self._ghost_rows = np.zeros(0, dtype=np.int64)     # the rows _ghost holds offsets for,
+        self._ghost_mark = None                             # numbered as state.rows_mark() says
 
     def _rows_held(self, state: ParticleState, index: int) -> int:
         mine = self._members(state, index)
@@ -148,8 +150,12 @@ class OpenBoundaries:
         return int(np.floor((state.position[mine, 2].max() - self.boundaries[index].bottom_m) / self.dp)) + 1
 
     @staticmethod
-    def _members(state: ParticleState, index: int) -> np.ndarray:
-        return np.flatnonzero((state.kind == BUFFER) & (state.group == index))
+    def _buffer_rows(state: ParticleState) -> np.ndarray:
+        return np.flatnonzero(state.kind == BUFFER)
+
+    def _members(self, state: ParticleState, index: int) -> np.ndarray:
+        buffers = self._buffer_rows(state)
+        return buffers[state.group[buffers] == index]
 
     # -- the level and the imposed values ------------------------------------
     def level_m(self, state: ParticleState, index: int, time_s: float) -> float:
@@ -187,32 +193,35 @@ class OpenBoundaries:
         extrapolate(state, cells, ghost_offset): the mDBC fit of each buffer
         particle with a nonzero ghost offset (fsi.sph.terms.mdbc)."""
         outlets = []
+        buffers = self._buffer_rows(state)
         for index, boundary in enumerate(self.boundaries):
-            mine = self._members(state, index)
+            mine = buffers[state.group[buffers] == index]
             if not len(mine):
                 continue
             if boundary.role == INLET:
                 u = boundary.velocity.of(time_s)
                 state.velocity[mine] = 0.0
                 state.velocity[mine, boundary.axis] = boundary.direction * u
-                level = self.level_m(state, index, time_s)
-                state.density[mine] = self.hydrostatic_density(state.position[mine, 2], level)
-                if boundary.riemann_base is not None:
-                    state.velocity[mine] = 0.0
-                    state.velocity[mine, boundary.axis] = boundary.direction * self.riemann_velocity(boundary, level)
+                state.density[mine] = self.hydrostatic_density(state.position[mine, 2],
+                                                               self.level_m(state, index, time_s))
             else:
                 outlets.append((index, mine))
         if outlets:
             if len(self._ghost) != state.count:
                 self._ghost = np.zeros((state.count, 3))
+            elif state.same_rows(self._ghost_mark):
+                self._ghost[self._ghost_rows] = 0.0         # only the rows the last call set
             else:
-                self._ghost[:] = 0.0
+                self._ghost[:] = 0.0                        # renumbered or converted since
+            self._ghost_rows = np.concatenate([mine for _, mine in outlets])
+            self._ghost_mark = state.rows_mark()
             for index, mine in outlets:
                 boundary = self.boundaries[index]
                 s = boundary.downstream_distance(state.position[mine])
                 self._ghost[mine, boundary.axis] = -2.0 * boundary.direction * np.maximum(s, 0.25 * self.dp)
             extrapolate(state, cells, self._ghost)
             for index, mine in outlets:
+                boundary = self.boundaries[index]
                 # hydrostatic below the level, prescribed or the fluid's at the plane: the mDBC fit of the
                 # density is kernel-deficient near the free surface, and the outlet then drew the channel
                 # down (6 % in 4 s at h / dp = 10)
@@ -298,8 +307,10 @@ class OpenBoundaries:
         mine = self._members(state, index)
         state.position[mine] += dt * state.velocity[mine]
         s = boundary.downstream_distance(state.position)
-        fluid_out = np.flatnonzero((state.kind == FLUID) & (s > 0.0) & (s <= boundary.thickness_m)
-                                   & boundary.across(state.position))
+        # one pass over every particle, the rest over the few inside the zone
+        inside = np.flatnonzero((s > 0.0) & (s <= boundary.thickness_m))
+        inside = inside[state.kind[inside] == FLUID]
+        fluid_out = inside[boundary.across(state.position[inside])]
         back = mine[s[mine] <= 0.0]                   # flowed back into the domain
         changed = bool(len(fluid_out) or len(back))
         if len(fluid_out):

@@ -15,6 +15,17 @@ flume has come back past the gauges at the group velocity, and ends before
 that wave, re-reflected by the paddle (which has no active absorption),
 returns to them. The damped flume: reflection <= 0.10; the closed flume's
 figure is reported beside it (near 1 for a wall).
+
+Active absorption (fsi.bodies.absorption.AbsorbingPiston, Schäffer & Klopman
+2000) is judged in the closed flume, run twice more, with the plain piston
+and with the absorbing one, to a second window: after the wall's reflected
+train has come back to the paddle and whatever it re-reflected has passed the
+gauges whole. The paddle's reflection is the change of the incident (+x)
+complex amplitude between the two windows over the reflected amplitude of
+the first, |Z_I,late - Z_I,early| / |Z_R,early|, for each paddle; the waves
+lose height on the way (the plain paddle, which reflects all, reads 0.59),
+so the absorbing paddle's figure is judged over the plain one's, the same
+path's losses in both: paddle_reflection <= 0.10.
 """
 from __future__ import annotations
 
@@ -24,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fsi.bodies.absorption import AbsorbingPiston
 from fsi.bodies.waves import PistonRegularWaves, wave_number
 from fsi.build.boxes import whole_spacings
 from fsi.build.case import Case, CaseBuilder
@@ -74,11 +86,12 @@ class WaveAbsorptionConfig:
         return self.damping_start_m + (1.0 + self.overlimit_wavelengths) * self.wavelength_m
 
 
-def reflection_two_gauges(t: np.ndarray, elevation_1: np.ndarray, elevation_2: np.ndarray, omega: float,
-                          k: float, x_1: float, x_2: float) -> tuple[float, float, float]:
-    """(reflection, |a_I|, |a_R|) from two gauges at x_1 and x_2 [m] (Goda &
-    Suzuki 1976): each series fitted as A cos(ωt) + B sin(ωt) + C by least
-    squares, Z = A - iB, then Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
+def incident_and_reflected(t: np.ndarray, elevation_1: np.ndarray, elevation_2: np.ndarray, omega: float,
+                           k: float, x_1: float, x_2: float) -> tuple[complex, complex]:
+    """(a_I, a_R), the complex amplitudes of the +x and -x waves at x = 0, from
+    two gauges at x_1 and x_2 [m] (Goda & Suzuki 1976): each series fitted as
+    A cos(ωt) + B sin(ωt) + C by least squares, Z = A - iB, then
+    Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
     basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
     amplitudes = []
     for series in (elevation_1, elevation_2):
@@ -87,15 +100,23 @@ def reflection_two_gauges(t: np.ndarray, elevation_1: np.ndarray, elevation_2: n
     system = np.array([[np.exp(-1j * k * x_1), np.exp(1j * k * x_1)],
                        [np.exp(-1j * k * x_2), np.exp(1j * k * x_2)]])
     incident, reflected = np.linalg.solve(system, np.array(amplitudes))
+    return complex(incident), complex(reflected)
+
+
+def reflection_two_gauges(t, elevation_1, elevation_2, omega, k, x_1, x_2) -> tuple[float, float, float]:
+    """(reflection, |a_I|, |a_R|) by incident_and_reflected."""
+    incident, reflected = incident_and_reflected(t, elevation_1, elevation_2, omega, k, x_1, x_2)
     return float(abs(reflected) / abs(incident)), float(abs(incident)), float(abs(reflected))
 
 
 class WaveAbsorption2D(ValidationCase):
     name = "wave_absorption2d"
     dims = (2,)
-    description = "regular waves into a damping zone (Altomare et al. 2017) and into a wall: two-gauge reflection"
-    not_one_run = ("wave_absorption2d compares two runs (the flume with its damping zone and closed by a wall), "
-                   "not one run: fsi validate wave_absorption2d runs and compares them")
+    description = ("regular waves into a damping zone (Altomare et al. 2017), into a wall, and into a wall with "
+                   "an absorbing piston (Schaffer & Klopman 2000): two-gauge reflection")
+    not_one_run = ("wave_absorption2d compares three runs (the flume with its damping zone, closed by a wall, and "
+                   "closed with an absorbing piston), not one run: fsi validate wave_absorption2d runs and compares "
+                   "them")
 
     def __init__(self, config: WaveAbsorptionConfig = WaveAbsorptionConfig(), **scheme):
         self.config = config
@@ -125,10 +146,20 @@ class WaveAbsorption2D(ValidationCase):
         stop = (2 * end + first) / c.group_velocity_m_s
         return start, max(stop, start + c.period_s)
 
-    def end_time_s(self) -> float:
-        return self.window_s()[1]
+    def late_window_s(self) -> tuple[float, float]:
+        """After the wall's reflected train, whole, has gone back to the
+        paddle and what the paddle sent out again has passed the second
+        gauge: the first window moved by the trip gauges - paddle - gauges
+        and a ramp; one and a half periods long at least."""
+        c = self.config
+        first, second = self.gauges_m()
+        start = self.window_s()[0] + (first + second) / c.group_velocity_m_s + 2 * c.period_s
+        return start, start + max(self.window_s()[1] - self.window_s()[0], 1.5 * c.period_s)
 
-    def build(self, dp: float, damped: bool = True) -> Case:
+    def end_time_s(self) -> float:
+        return self.late_window_s()[1]
+
+    def build(self, dp: float, damped: bool = True, absorbing: bool = False) -> Case:
         c = self.config
         parameters = case_parameters(self.scheme, dim=2, particle_spacing_m=dp,
                                      sound_speed_m_s=c.sound_speed_over_wave_speed * math.sqrt(GRAVITY * c.depth_m),
@@ -141,12 +172,17 @@ class WaveAbsorption2D(ValidationCase):
         builder = CaseBuilder(parameters)
         builder.add_tank((back - dp, 0, 0), (end, 0, top))
         builder.add_fluid_block((0, 0, 0), (end, 0, c.depth_m))
-        builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=piston, name="paddle")
+        # read two spacings in front of the face: at x0 = d (past the evanescent modes) the paddle's
+        # wave is already 30 % under the linear target it compares with, and the absorber read that
+        # deficit as a returned wave (paddle_reflection 0.97 against 0.59 for the plain paddle)
+        motion = AbsorbingPiston(piston, gauge_offset_m=2 * dp) if absorbing else piston
+        builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle")
         if damped:
             full = c.damping_start_m + c.wavelength_m
             builder.add_damping_zone((c.damping_start_m, 0, 0), (full, 0, 0), overlimit_m=end - full + dp,
                                      reduction_per_s=c.reduction_per_s)
-        return builder.build(f"{self.name}_{'damped' if damped else 'closed'}")
+        kind = "damped" if damped else "closed_absorbing" if absorbing else "closed"
+        return builder.build(f"{self.name}_{kind}")
 
     def _gauge_recorder(self, case: Case) -> Recorder:
         top = 3.0 * self.config.depth_m
@@ -162,39 +198,53 @@ class WaveAbsorption2D(ValidationCase):
     def recorder(self, case: Case) -> Recorder:
         return self._gauge_recorder(case)
 
-    def _one(self, dp: float, damped: bool, end_time_s: float, progress: bool):
-        case = self.build(dp, damped)
+    def _one(self, dp: float, damped: bool, end_time_s: float, progress: bool, absorbing: bool = False):
+        case = self.build(dp, damped, absorbing)
         recorder = self._gauge_recorder(case)
         scene = Scene(name=case.name, case=case, config=self.config, end_time_s=end_time_s, output_interval_s=None,
                       sample_interval_s=math.inf, guards=GuardLimits(), recorder=recorder)
         return run_scene(scene, progress=progress), recorder
 
-    def reflection(self, recorder: Recorder) -> tuple[float, float, float]:
+    def amplitudes(self, recorder: Recorder, window_s: tuple[float, float]) -> tuple[complex, complex]:
+        """(a_I, a_R) over a window; a run cut shorter than it: its last period."""
         c = self.config
         t = recorder.column("time_s")
-        start, stop = self.window_s()
-        window = (t >= start) & (t <= stop)
-        if window.sum() < 4:                    # a run cut shorter than the window: its last period
+        window = (t >= window_s[0]) & (t <= window_s[1])
+        if window.sum() < 4:
             window = t >= t[-1] - c.period_s
         x_1, x_2 = self.gauges_m()
-        return reflection_two_gauges(t[window], recorder.column("eta_1_m")[window],
-                                     recorder.column("eta_2_m")[window], 2 * math.pi / c.period_s,
-                                     c.wave_number_m, x_1, x_2)
+        return incident_and_reflected(t[window], recorder.column("eta_1_m")[window],
+                                      recorder.column("eta_2_m")[window], 2 * math.pi / c.period_s,
+                                      c.wave_number_m, x_1, x_2)
+
+    def reflection(self, recorder: Recorder) -> tuple[float, float, float]:
+        incident, reflected = self.amplitudes(recorder, self.window_s())
+        return abs(reflected) / abs(incident), abs(incident), abs(reflected)
+
+    def paddle_reflection(self, recorder: Recorder) -> float:
+        incident, reflected = self.amplitudes(recorder, self.window_s())
+        later, _ = self.amplitudes(recorder, self.late_window_s())
+        return abs(later - incident) / abs(reflected)
 
     def run(self, dp=None, end_time_s=None, progress=False, plot_path=None, adapter=None) -> RunResult:
         c = self.config
         dp = dp if dp is not None else self.default_dp()
         end = end_time_s or self.end_time_s()
-        (damped, damped_gauges), (closed, closed_gauges) = (self._one(dp, flag, end, progress) for flag in (True, False))
+        damped, damped_gauges = self._one(dp, True, min(end, self.window_s()[1]), progress)
+        closed, closed_gauges = self._one(dp, False, end, progress)
+        active, active_gauges = self._one(dp, False, end, progress, absorbing=True)
         reflection, incident, reflected = self.reflection(damped_gauges)
         closed_reflection, closed_incident, _ = self.reflection(closed_gauges)
         metrics = {"reflection": reflection, "reflection_closed": closed_reflection,
+                   "paddle_reflection_active": self.paddle_reflection(active_gauges),
+                   "paddle_reflection_passive": self.paddle_reflection(closed_gauges),
                    "incident_height_m": 2 * incident, "incident_height_closed_m": 2 * closed_incident,
                    "incident_height_error": abs(2 * incident - c.wave_height_m) / c.wave_height_m,
-                   "window_s": list(self.window_s())}
+                   "window_s": list(self.window_s()), "late_window_s": list(self.late_window_s())}
+        metrics["paddle_reflection"] = metrics["paddle_reflection_active"] / metrics["paddle_reflection_passive"]
         if plot_path is not None:
-            self._plot(damped_gauges, closed_gauges, Path(plot_path))
-        runs = (damped, closed)
+            self._plot(damped_gauges, closed_gauges, active_gauges, Path(plot_path))
+        runs = (damped, closed, active)
         status = "completed" if all(r.status == "completed" for r in runs) else \
             "; ".join(r.status for r in runs if r.status != "completed")
         return RunResult(
@@ -203,25 +253,31 @@ class WaveAbsorption2D(ValidationCase):
             removed_fluid=sum(r.removed_fluid for r in runs), excluded_fluid=sum(r.excluded_fluid for r in runs),
             leaked_fluid=sum(r.leaked_fluid for r in runs),
             reference={"reflection": f"<= {REFLECTION_TOLERANCE} (Goda & Suzuki 1976, the damped flume)",
-                       "reflection_closed": "reported: the flume closed by a wall"},
-            passed=status == "completed" and reflection <= REFLECTION_TOLERANCE and end >= self.end_time_s() - 1e-9,
-            notes={"damped_wall_s": damped.wall_s, "closed_wall_s": closed.wall_s})
+                       "reflection_closed": "reported: the flume closed by a wall",
+                       "paddle_reflection": f"<= {REFLECTION_TOLERANCE} (the absorbing piston's over the plain one's)",
+                       "paddle_reflection_passive": "reported: the plain piston, which reflects all, after the "
+                                                    "path's losses"},
+            passed=(status == "completed" and reflection <= REFLECTION_TOLERANCE
+                    and metrics["paddle_reflection"] <= REFLECTION_TOLERANCE
+                    and end >= self.end_time_s() - 1e-9),
+            notes={"damped_wall_s": damped.wall_s, "closed_wall_s": closed.wall_s, "active_wall_s": active.wall_s})
 
-    def _plot(self, damped: Recorder, closed: Recorder, path: Path) -> None:
+    def _plot(self, damped: Recorder, closed: Recorder, active: Recorder, path: Path) -> None:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        figure, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-        start, stop = self.window_s()
-        for axis, recorder, title in ((axes[0], damped, "damping zone"), (axes[1], closed, "closed by a wall")):
+        figure, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+        for axis, recorder, title in ((axes[0], damped, "damping zone"), (axes[1], closed, "closed by a wall"),
+                                      (axes[2], active, "closed by a wall, absorbing piston")):
             t = recorder.column("time_s")
             axis.plot(t, recorder.column("eta_1_m"), label="gauge 1")
             axis.plot(t, recorder.column("eta_2_m"), label="gauge 2 (L/4 further)")
-            axis.axvspan(start, stop, color="0.9")
+            for start, stop in (self.window_s(), self.late_window_s()):
+                axis.axvspan(start, stop, color="0.9")
             axis.set(ylabel="elevation [m]", title=f"{self.name}: {title}")
             axis.grid(alpha=0.3)
             axis.legend(loc="upper left")
-        axes[1].set(xlabel="t [s] (judged: shaded)")
+        axes[2].set(xlabel="t [s] (judged: shaded)")
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
