@@ -62,6 +62,16 @@ def piston_height_to_stroke(k_m: float, depth_m: float) -> float:
     return 2 * (math.cosh(kd2) - 1) / (math.sinh(kd2) + kd2)
 
 
+def _set_wave_number_and_stroke(paddle, height_to_stroke) -> None:
+    """A regular-wave paddle's wave_number_m and stroke_m, found once from
+    its height, period and depth; height_to_stroke(k) its H / S."""
+    if not paddle.wave_height_m > 0:
+        raise ConfigError(f"wave height must be positive, got {paddle.wave_height_m}")
+    k = wave_number(paddle.period_s, paddle.depth_m, paddle.gravity_m_s2)
+    object.__setattr__(paddle, "wave_number_m", k)
+    object.__setattr__(paddle, "stroke_m", paddle.wave_height_m / height_to_stroke(k))
+
+
 def _ramp(time_s: float, ramp_s: float) -> tuple[float, float]:
     """r(t) = (1 - cos(pi t / T_r)) / 2 over the first T_r, and its rate."""
     if time_s >= ramp_s:
@@ -86,11 +96,7 @@ class PistonRegularWaves:
     stroke_m: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if not self.wave_height_m > 0:
-            raise ConfigError(f"wave height must be positive, got {self.wave_height_m}")
-        k = wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
-        object.__setattr__(self, "wave_number_m", k)
-        object.__setattr__(self, "stroke_m", self.wave_height_m / piston_height_to_stroke(k, self.depth_m))
+        _set_wave_number_and_stroke(self, lambda k: piston_height_to_stroke(k, self.depth_m))
 
     def state(self, time_s: float) -> BodyState:
         omega = 2 * math.pi / self.period_s
@@ -207,12 +213,7 @@ class FlapRegularWaves:
     stroke_m: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if not self.wave_height_m > 0:
-            raise ConfigError(f"wave height must be positive, got {self.wave_height_m}")
-        k = wave_number(self.period_s, self.depth_m, self.gravity_m_s2)
-        object.__setattr__(self, "wave_number_m", k)
-        object.__setattr__(self, "stroke_m", self.wave_height_m / flap_height_to_stroke(k, self.depth_m,
-                                                                                        self.hinge_height_m))
+        _set_wave_number_and_stroke(self, lambda k: flap_height_to_stroke(k, self.depth_m, self.hinge_height_m))
 
     @property
     def reference_point_m(self) -> tuple[float, float, float]:

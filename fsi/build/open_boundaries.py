@@ -80,13 +80,8 @@ def initial_buffer_points(boundary: OpenBoundary, fluid_points: np.ndarray, para
     the prescribed depth or the top of the fluid next to its plane."""
     dp, dim = parameters.particle_spacing_m, parameters.dim
     points = lattice(boundary.lower_m, boundary.upper_m, dp, dim)
-    depth = boundary.depth.of(0.0)
-    if depth is not None:
-        level = boundary.bottom_m + depth
-    else:
-        s = boundary.downstream_distance(fluid_points) if len(fluid_points) else np.zeros(0)
-        near = (np.abs(s) <= parameters.support_radius_m) & boundary.across(fluid_points) if len(s) else s.astype(bool)
-        level = float(fluid_points[near, 2].max()) + 0.5 * dp if np.any(near) else boundary.bottom_m
+    level = boundary.level_m(np.asarray(fluid_points, dtype=float).reshape(-1, 3), 0.0,
+                             parameters.support_radius_m, dp)
     return points[points[:, 2] < level]
 
 

@@ -12,6 +12,21 @@ from __future__ import annotations
 import numpy as np
 
 
+def ledger_row(simulation) -> dict:
+    """What has crossed so far [kg; kg/m in 2D] and the fluid's mass now:
+    mass_in_kg, mass_out_kg, fluid_mass_kg, lost_mass_kg (the fluid the guards
+    removed, all of it at the case's particle mass), and the counts
+    particles_in, particles_out, left_run, fluid_particles."""
+    state, ledger = simulation.state, simulation.open_boundaries.ledger
+    fluid = state.fluid
+    return {"mass_in_kg": ledger.mass_in_kg, "mass_out_kg": ledger.mass_out_kg,
+            "fluid_mass_kg": float(state.mass[fluid].astype(np.float64).sum()),
+            "lost_mass_kg": (simulation.removed_fluid + simulation.excluded_fluid)
+            * simulation.parameters.particle_mass_kg,
+            "particles_in": ledger.particles_in, "particles_out": ledger.particles_out,
+            "left_run": ledger.left_run, "fluid_particles": int(fluid.sum())}
+
+
 class OpenBoundaryFlow:
     """Measurement (fsi.run.measurements.Measurement) of a simulation with
     open boundaries. Columns (one row a sample): mass_in_kg, mass_out_kg,
@@ -26,15 +41,10 @@ class OpenBoundaryFlow:
         self.start_particles = int(state.fluid.sum())
 
     def sample(self, simulation, cells=None) -> dict:
-        state, ledger = simulation.state, simulation.open_boundaries.ledger
-        fluid = state.fluid
-        fluid_mass = float(state.mass[fluid].astype(np.float64).sum())
-        # the guards count particles; fluid particles all carry the case's particle mass
-        lost = (simulation.removed_fluid + simulation.excluded_fluid) * simulation.parameters.particle_mass_kg
-        return {"mass_in_kg": ledger.mass_in_kg, "mass_out_kg": ledger.mass_out_kg, "fluid_mass_kg": fluid_mass,
-                "mass_balance_kg": self.start_mass_kg + ledger.mass_in_kg - ledger.mass_out_kg - lost - fluid_mass,
-                "particles_in": ledger.particles_in, "particles_out": ledger.particles_out,
-                "left_run": ledger.left_run, "fluid_particles": int(fluid.sum())}
+        row = ledger_row(simulation)
+        row["mass_balance_kg"] = (self.start_mass_kg + row["mass_in_kg"] - row["mass_out_kg"]
+                                  - row.pop("lost_mass_kg") - row["fluid_mass_kg"])
+        return row
 
     def headline(self, series: dict) -> dict:
         """The run summary's "open_boundaries": the last sample's totals and

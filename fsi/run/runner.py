@@ -223,14 +223,11 @@ def run_scene(scene: Scene, run_dir: str | Path | None = None, adapter: str | No
                 simulation.step_count, simulation.time_s, 0.0, simulation.removed_fluid, "interrupted"))
     series, bodies = sampler.stacked()
     record = RunRecord(case, summary, series, bodies, run_dir, scene.recorder)
-    headline, boundary_flow = {}, None
-    for measurement in sampler.measurements:
+    headline = {}
+    for measurement in scene.measurements:
         if measurement.name in series:
-            values = measurement.headline(series[measurement.name])
-            if isinstance(measurement, OpenBoundaryFlow):
-                boundary_flow = values
-            else:
-                headline.update(values)
+            headline.update(measurement.headline(series[measurement.name]))
+    boundary_flow = own[0].headline(series[own[0].name]) if own and own[0].name in series else None
     if scene.summarise is not None:
         headline.update(scene.summarise(record))
     status = summary.status if summary.blow_up is None else f"blow-up: {summary.blow_up}"

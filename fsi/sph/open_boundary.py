@@ -90,6 +90,17 @@ class OpenBoundary:
         """(N,) m, how far each point lies downstream of the open plane."""
         return self.direction * (position[:, self.axis] - self.plane_m)
 
+    def level_m(self, fluid_position: np.ndarray, time_s: float, support_m: float, dp: float) -> float:
+        """The water level z [m] at the zone: its floor plus the prescribed
+        depth, or the highest of `fluid_position` ((N, 3) m) within a kernel
+        support of the plane, plus dp/2 (the surface its top row stands for);
+        the floor where no fluid is near."""
+        depth = self.depth.of(time_s)
+        if depth is not None:
+            return self.bottom_m + depth
+        near = (np.abs(self.downstream_distance(fluid_position)) <= support_m) & self.across(fluid_position)
+        return float(fluid_position[near, 2].max()) + 0.5 * dp if near.any() else self.bottom_m
+
     def across(self, position: np.ndarray) -> np.ndarray:
         """(N,) bool, whether each point lies within the zone's extent across
         the flow (the other horizontal axis in 3D; z within the box)."""
@@ -159,19 +170,12 @@ class OpenBoundaries:
 
     # -- the level and the imposed values ------------------------------------
     def level_m(self, state: ParticleState, index: int, time_s: float) -> float:
-        """The water level z [m] at a boundary: the floor plus the prescribed
-        depth, or the highest fluid particle within a kernel support of the
-        plane (plus dp/2: the surface the top row stands for)."""
+        """The water level z [m] at boundary `index` (OpenBoundary.level_m)."""
         boundary = self.boundaries[index]
-        depth = boundary.depth.of(time_s)
-        if depth is not None:
-            return boundary.bottom_m + depth
-        fluid = state.kind == FLUID
-        s = boundary.downstream_distance(state.position)
-        near = fluid & boundary.across(state.position) & (np.abs(s) <= self.parameters.support_radius_m)
-        if not near.any():
-            return boundary.bottom_m
-        return float(state.position[near, 2].max()) + 0.5 * self.dp
+        if boundary.depth.given:                    # no pass over the particles
+            return boundary.level_m(np.zeros((0, 3)), time_s, self.parameters.support_radius_m, self.dp)
+        return boundary.level_m(state.position[state.kind == FLUID], time_s, self.parameters.support_radius_m,
+                                self.dp)
 
     def riemann_velocity(self, boundary: OpenBoundary, level_m: float) -> float:
         """The outflow velocity [m/s] of a non-reflecting outlet at the level

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from fsi.build.case import Case
+from fsi.run.boundary_flow import ledger_row
 from fsi.run.measurements import SurfaceGauges
 from fsi.run.scene import RunRecord, Verdict
 from fsi.sph.hydrograph import Hydrograph
@@ -101,13 +102,8 @@ class HydrographInflow2D(ValidationCase):
         gauge = SurfaceGauges.wave_gauge("middle", 0.5 * c.length_m, 0.0, top)
 
         def measure(simulation):
-            state = simulation.state
-            cells = CellList.build(state.position, simulation.parameters.support_radius_m)
-            ledger = simulation.open_boundaries.ledger
-            lost = (simulation.removed_fluid + simulation.excluded_fluid) * simulation.parameters.particle_mass_kg
-            return {"level_m": float(gauge.sample(simulation, cells)["depth_m"][0]),
-                    "mass_in_kg": ledger.mass_in_kg, "mass_out_kg": ledger.mass_out_kg,
-                    "fluid_mass_kg": float(state.mass[state.fluid].astype(np.float64).sum()), "lost_mass_kg": lost}
+            cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
+            return {"level_m": float(gauge.sample(simulation, cells)["depth_m"][0]), **ledger_row(simulation)}
 
         return Recorder(measure, interval_s=0.05)
 

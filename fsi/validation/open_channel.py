@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fsi.build.case import Case, CaseBuilder
+from fsi.run.boundary_flow import ledger_row
 from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters
 
@@ -128,12 +129,8 @@ class OpenChannel2D(ValidationCase):
             levels = [float(z[np.abs(x - g) <= dp].max()) + 0.5 * dp if np.any(np.abs(x - g) <= dp) else 0.0
                       for g in gauges]
             middle = (x >= 0.25 * c.length_m) & (x <= 0.75 * c.length_m)
-            ledger = simulation.open_boundaries.ledger
-            lost = (simulation.removed_fluid + simulation.excluded_fluid) * simulation.parameters.particle_mass_kg
             return {"level_m": float(np.mean(levels)), "level_spread_m": float(np.ptp(levels)),
-                    "velocity_m_s": float(state.velocity[fluid][middle, 0].mean()),
-                    "mass_in_kg": ledger.mass_in_kg, "mass_out_kg": ledger.mass_out_kg,
-                    "fluid_mass_kg": float(state.mass[fluid].astype(np.float64).sum()), "lost_mass_kg": lost}
+                    "velocity_m_s": float(state.velocity[fluid][middle, 0].mean()), **ledger_row(simulation)}
 
         return Recorder(measure, interval_s=0.05)
 
