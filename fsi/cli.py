@@ -193,13 +193,15 @@ def cmd_plot(args) -> int:
 
 def cmd_bench(args) -> int:
     if args.open_boundaries:
-        from fsi.workflows.bench.open_boundaries import open_boundary_cost, print_open_boundary_cost
-        result = open_boundary_cost()
+        from fsi.workflows.bench.open_boundaries import SPACINGS_M, open_boundary_cost, print_open_boundary_cost
+        results = []
+        for dp in SPACINGS_M:
+            results.append(open_boundary_cost(dp))
+            if not args.json:
+                print_open_boundary_cost(results[-1])
         if args.json:
             from fsi.run.io import json_text
-            print(json_text(result))
-        else:
-            print_open_boundary_cost(result)
+            print(json_text(results))
         return 0
     from fsi.workflows.bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
     threads = tuple(int(t) for t in args.threads.split(","))

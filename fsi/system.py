@@ -47,6 +47,7 @@ class StepTimings:
     integration: float = 0.0
     coupling: float = 0.0
     output: float = 0.0
+    open_boundaries: float = 0.0      # inlets and outlets: imposing, moving and converting their buffers
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -119,8 +120,8 @@ class Simulation:
         elif adapter is None or isinstance(adapter, str):
             adapter = make_adapter(adapter or DEFAULT_BACKEND, gravity_m_s2=self.parameters.gravity_m_s2)
         self._containers = container_table(case.containers)
-        #: motions that read the fluid (fsi.bodies.absorption.AbsorbingPiston): name -> motion
-        self.absorbers = {name: motion for name, motion in case.motions.items() if hasattr(motion, "observe")}
+        #: motions that read the fluid (fsi.bodies.absorption.AbsorbingPiston): body group -> motion
+        self.absorbers = {group: motion for group, motion in case.motions.items() if hasattr(motion, "observe")}
         for motion in self.absorbers.values():
             motion.reset()                   # a fresh run starts uncorrected
         self.coupling = BodyCoupling(case, adapter)
@@ -147,7 +148,7 @@ class Simulation:
             self._timed("coupling", self._absorb, self.time_s + dt, dt)
         self._timed("coupling", self.coupling.place_boundaries, self.state, self.time_s + dt)       # Eq. 15
         if self.open_boundaries is not None:                                # buffers moved, crossings converted
-            if self._timed("integration", self.open_boundaries.advance, self.state, self.time_s + dt, dt):
+            if self._timed("open_boundaries", self.open_boundaries.advance, self.state, self.time_s + dt, dt):
                 self.cells = self.rates = None     # rows added or removed
         self._filter_density()                                              # Shepard every M steps
         self.time_s += dt
@@ -164,7 +165,7 @@ class Simulation:
         self._timed("coupling", self.coupling.wake_bodies, seen, self.cells, self.parameters.support_radius_m,
                     time_s)
         if self.open_boundaries is not None:     # the buffers' imposed and extrapolated values
-            self._timed("fluid_forces", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
+            self._timed("open_boundaries", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
                         self.parameters.dim, time_s, self._extrapolate_buffers)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
             self._timed("fluid_forces", apply_mdbc, seen, self.cells, self.fluid_rates.constants, self.parameters.dim,
@@ -292,8 +293,7 @@ class Simulation:
                 "last_dt": self.last_dt, "next_output_s": self.next_output_s,
                 "leaked_identities": sorted(self.leaked_identities),
                 "open_boundaries": None if self.open_boundaries is None else self.open_boundaries.ledger.as_dict(),
-                "absorbers": {name: [m.correction_m, m.correction_velocity_m_s, [list(row) for row in m.history]]
-                              for name, m in self.absorbers.items()},
+                "absorbers": {str(group): motion.checkpoint() for group, motion in self.absorbers.items()},
                 "integrator_steps": getattr(self.integrator, "steps_taken", None)}
 
     def pair_list_arrays(self) -> dict[str, np.ndarray]:
@@ -319,10 +319,8 @@ class Simulation:
         if self.open_boundaries is not None and scalars.get("open_boundaries") is not None:
             for name, value in scalars["open_boundaries"].items():
                 setattr(self.open_boundaries.ledger, name, value)
-        for name, (correction, velocity, history) in scalars.get("absorbers", {}).items():
-            motion = self.absorbers[name]
-            motion.correction_m, motion.correction_velocity_m_s = correction, velocity
-            motion.history = [tuple(row) for row in history]
+        for group, values in scalars.get("absorbers", {}).items():      # JSON keys are strings
+            self.absorbers[int(group)].restore(values)
         if scalars["integrator_steps"] is not None:
             self.integrator.steps_taken = scalars["integrator_steps"]
         self.cells = self.rates = None

@@ -2,13 +2,18 @@
 (seed Figs. 2-3).
 
 2D flume at lab scale: a piston paddle (first-order Biesel transfer
-function) makes regular waves that run up a rubble-mound breakwater. The
+function) makes regular waves that run up a rubble-mound breakwater; by
+default it absorbs the waves the breakwater reflects back to it
+(fsi.bodies.absorption.AbsorbingPiston), so that a long run does not fill
+with re-reflected waves. The
 breakwater is an impermeable core of slope 1:cot_alpha under an armour layer
 of square blocks (one mesh of many blocks) standing off the core with gaps
 between them, so the water flows through the armour. Gauges above the slope
 give the run-up (the highest wet elevation above still water); tracer
 particles starting in the gaps of the armour layer below still water are
-followed as the waves drive them through it.
+followed as the waves drive them through it. Two gauges a quarter
+wavelength apart seaward of the toe separate the incident and reflected
+waves over the run's last two periods (fsi.run.wave_separation).
 """
 from __future__ import annotations
 
@@ -23,6 +28,8 @@ from fsi.config import SPHParameters
 from fsi.build.geometry import polygon_prism, polygons_prism
 from fsi.run.measurements import SurfaceGauges, Tracers
 from fsi.run.scene import RunRecord, Scene, ScenarioEntry
+from fsi.run.wave_separation import incident_and_reflected
+from fsi.bodies.absorption import AbsorbingPiston
 from fsi.bodies.waves import PistonRegularWaves
 
 
@@ -44,6 +51,7 @@ class BreakwaterConfig:
     output_interval_s: float = 0.05
     sample_interval_s: float = 0.01
     artificial_viscosity_alpha: float = 0.05
+    absorbing_paddle: bool = True          # the paddle absorbs what comes back (False: a plain piston)
 
 
 def armour_blocks(config: BreakwaterConfig):
@@ -80,7 +88,9 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
     top = whole_spacings(config.crest_height_m + 0.3, dp)
     builder.add_tank((back - dp, 0, 0), (end_x, 0, top))
     builder.add_fluid_block((0, 0, 0), (end_x, 0, d))
-    builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=paddle_motion, name="paddle")
+    # the absorber reads two spacings in front of the face (as in wave_absorption2d)
+    motion = AbsorbingPiston(paddle_motion, gauge_offset_m=2 * dp) if config.absorbing_paddle else paddle_motion
+    builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle")
     core = polygon_prism([(toe, 0.0), (end_x, 0.0), (end_x, config.crest_height_m),
                           (crest_start, config.crest_height_m)])
     builder.add_structure(core, name="core")
@@ -92,6 +102,8 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
 
     runup = SurfaceGauges.along("slope", toe, crest_start + config.crest_width_m, 2 * dp, slope_ground, top)
     incident = SurfaceGauges.wave_gauge("incident_gauge", 0.5 * toe, 0.0, top)
+    quarter = 0.5 * math.pi / paddle_motion.wave_number_m
+    pair = SurfaceGauges("separation_gauges", np.array([[0.5 * toe, 0.0], [0.5 * toe + quarter, 0.0]]), 0.0, top)
     # tracers start in the armour layer below still water, in the gaps between the blocks
     armour_top = d * config.slope_cot
     tracers = Tracers.in_box("tracers", case, (toe, -1.0, 0.0), (toe + armour_top, 1.0, d), config.tracer_count,
@@ -105,14 +117,29 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
         # a tracer that went at least one block length up or down the slope passed a gap
         excursion = np.nanmax(path[:, :, 0], axis=0) - np.nanmin(path[:, :, 0], axis=0)
         through = excursion > config.block_size_m + config.block_gap_m
+        incident_amplitude, reflected_amplitude = _separated(record.series["separation_gauges"])
         return {"run_up_m": float(np.nanmax(elevation) - d) if np.isfinite(elevation).any() else float("nan"),
                 "paddle_stroke_m": paddle_motion.stroke_m,
                 "incident_wave_height_m": float(np.nanmax(incident_eta[settled]) - np.nanmin(incident_eta[settled]))
                 if settled.any() else float("nan"),
-                "tracers_through_a_gap": int(np.count_nonzero(through))}
+                "tracers_through_a_gap": int(np.count_nonzero(through)),
+                "separated_incident_height_m": 2 * incident_amplitude,
+                "reflection_coefficient": reflected_amplitude / incident_amplitude
+                if incident_amplitude > 0 else float("nan")}
+
+    def _separated(series) -> tuple[float, float]:
+        """(|a_I|, |a_R|) [m] over the last two periods (nan before the ramp is over)."""
+        t = series["time_s"]
+        last = t >= max(t[-1] - 2 * config.wave_period_s, 2 * config.wave_period_s) if len(t) else t > 0
+        eta = series["elevation_m"][last] - d
+        if last.sum() < 8 or not np.isfinite(eta).all():
+            return float("nan"), float("nan")
+        a_i, a_r = incident_and_reflected(t[last], eta[:, 0], eta[:, 1], 2 * math.pi / config.wave_period_s,
+                                          paddle_motion.wave_number_m, 0.0, quarter)
+        return abs(a_i), abs(a_r)
 
     return Scene("breakwater", case, config, config.end_time_s, config.output_interval_s,
-                 config.sample_interval_s, [runup, incident, tracers], summarise, seed=config.seed)
+                 config.sample_interval_s, [runup, incident, pair, tracers], summarise, seed=config.seed)
 
 
 SCENARIO = ScenarioEntry("breakwater", "regular waves run up a breakwater with an armour layer of blocks "

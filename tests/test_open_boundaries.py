@@ -210,7 +210,7 @@ def test_a_non_reflecting_outlet_with_a_depth_too_is_refused():
 
 
 def test_two_gauges_separate_an_incident_from_a_reflected_wave():
-    from fsi.validation.wave_absorption import reflection_two_gauges
+    from fsi.run.wave_separation import reflection_two_gauges
     t = np.linspace(0.0, 4.0, 400)
     omega, k = 2 * math.pi, 5.0
     for reflection in (0.05, 0.3, 1.0):

@@ -64,7 +64,7 @@ def test_scenario_runs_a_few_steps_into_a_complete_run_directory(name, tmp_path,
     assert summary["particles"] == scene.case.state.count
     # the run says where its time went: the phases and the rest add up to the whole
     assert set(summary["phase_shares"]) == {"neighbours", "fluid_forces", "integration", "coupling", "output",
-                                            "other"}
+                                            "open_boundaries", "other"}
     assert abs(sum(summary["phase_shares"].values()) - 1.0) < 1e-9
     assert summary["phase_shares"]["fluid_forces"] > 0
     with open_run(tmp_path) as h5:

@@ -29,14 +29,16 @@ guards removed.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from fsi.config import ConfigError
 from fsi.sph.hydrograph import Law
+from fsi.sph.open_boundary_kernels import (buffer_members, clear_rows, fluid_inside_zone, highest_fluid_near_plane,
+                                           impose_hydrostatic, move_inlet, move_outlet, set_ghost_offsets)
 from fsi.sph.particles import FIELD_DTYPES, NO_GROUP, ParticleKind, ParticleState
-from fsi.sph.terms.eos import density_from_pressure
 
 INLET, OUTLET = "inlet", "outlet"
 FLUID = int(ParticleKind.FLUID)
@@ -90,25 +92,36 @@ class OpenBoundary:
         """(N,) m, how far each point lies downstream of the open plane."""
         return self.direction * (position[:, self.axis] - self.plane_m)
 
-    def level_m(self, fluid_position: np.ndarray, time_s: float, support_m: float, dp: float) -> float:
+    def level_m(self, position: np.ndarray, time_s: float, support_m: float, dp: float,
+                kind: np.ndarray | None = None) -> float:
         """The water level z [m] at the zone: its floor plus the prescribed
-        depth, or the highest of `fluid_position` ((N, 3) m) within a kernel
-        support of the plane, plus dp/2 (the surface its top row stands for);
-        the floor where no fluid is near."""
+        depth, or the highest fluid particle of `position` ((N, 3) m; those
+        whose `kind` is FLUID, all where it is not given) within a kernel
+        support of the plane, plus dp/2 (the surface its top row stands
+        for); the floor where no fluid is near."""
         depth = self.depth.of(time_s)
         if depth is not None:
             return self.bottom_m + depth
-        near = (np.abs(self.downstream_distance(fluid_position)) <= support_m) & self.across(fluid_position)
-        return float(fluid_position[near, 2].max()) + 0.5 * dp if near.any() else self.bottom_m
+        if kind is None:
+            kind = np.full(len(position), FLUID, dtype=np.int8)
+        highest = highest_fluid_near_plane(position, kind, self.axis, self.plane_m, support_m, *self._extent())
+        return highest + 0.5 * dp if np.isfinite(highest) else self.bottom_m
+
+    def _extent(self) -> tuple:
+        """(lower (3,), upper (3,), other axis or -1): the box across the flow
+        that across() tests (-1: 2D, the x-z plane, z only)."""
+        other = 1 - self.axis
+        flat = other == 1 and self.upper_m[1] == self.lower_m[1]
+        return self.lower_m, self.upper_m, -1 if flat else other
 
     def across(self, position: np.ndarray) -> np.ndarray:
         """(N,) bool, whether each point lies within the zone's extent across
         the flow (the other horizontal axis in 3D; z within the box)."""
-        inside = (position[:, 2] >= self.lower_m[2]) & (position[:, 2] <= self.upper_m[2])
-        other = 1 - self.axis
-        if other == 1 and np.ptp([self.lower_m[1], self.upper_m[1]]) == 0.0:
-            return inside                          # 2D: the x-z plane
-        return inside & (position[:, other] >= self.lower_m[other]) & (position[:, other] <= self.upper_m[other])
+        lower, upper, other = self._extent()
+        inside = (position[:, 2] >= lower[2]) & (position[:, 2] <= upper[2])
+        if other < 0:
+            return inside
+        return inside & (position[:, other] >= lower[other]) & (position[:, other] <= upper[other])
 
 
 @dataclass
@@ -147,6 +160,10 @@ class OpenBoundaries:
         self.parameters = parameters
         self.dp = parameters.particle_spacing_m
         self.layers = [int(round(b.thickness_m / self.dp)) for b in self.boundaries]
+        #: each boundary's buffer rows (buffer_members), found for the rows numbered as _members_mark
+        #: says and kept until they are renumbered or a particle converts (_forget_members)
+        self._member_start = self._member_rows = None
+        self._members_mark = None
         self.ledger = OpenBoundaryLedger(next_identity=int(state.identity.max()) + 1 if state.count else 0,
                                          phase_m=[0.0] * len(self.boundaries),
                                          rows=[self._rows_held(state, i) for i in range(len(self.boundaries))])
@@ -160,22 +177,21 @@ class OpenBoundaries:
             return 0
         return int(np.floor((state.position[mine, 2].max() - self.boundaries[index].bottom_m) / self.dp)) + 1
 
-    @staticmethod
-    def _buffer_rows(state: ParticleState) -> np.ndarray:
-        return np.flatnonzero(state.kind == BUFFER)
-
     def _members(self, state: ParticleState, index: int) -> np.ndarray:
-        buffers = self._buffer_rows(state)
-        return buffers[state.group[buffers] == index]
+        """The rows of boundary `index`'s buffer particles."""
+        if not state.same_rows(self._members_mark):
+            self._member_start, self._member_rows = buffer_members(state.kind, state.group, len(self.boundaries))
+            self._members_mark = state.rows_mark()
+        return self._member_rows[self._member_start[index]:self._member_start[index + 1]]
+
+    def _forget_members(self) -> None:
+        self._members_mark = None                  # kinds or groups changed
 
     # -- the level and the imposed values ------------------------------------
     def level_m(self, state: ParticleState, index: int, time_s: float) -> float:
         """The water level z [m] at boundary `index` (OpenBoundary.level_m)."""
-        boundary = self.boundaries[index]
-        if boundary.depth.given:                    # no pass over the particles
-            return boundary.level_m(np.zeros((0, 3)), time_s, self.parameters.support_radius_m, self.dp)
-        return boundary.level_m(state.position[state.kind == FLUID], time_s, self.parameters.support_radius_m,
-                                self.dp)
+        return self.boundaries[index].level_m(state.position, time_s, self.parameters.support_radius_m, self.dp,
+                                              state.kind)
 
     def riemann_velocity(self, boundary: OpenBoundary, level_m: float) -> float:
         """The outflow velocity [m/s] of a non-reflecting outlet at the level
@@ -185,44 +201,33 @@ class OpenBoundaries:
         depth = max(level_m - boundary.bottom_m, 0.0)
         return base_velocity + 2.0 * (np.sqrt(gravity * depth) - np.sqrt(gravity * base_depth))
 
-    def hydrostatic_density(self, z: np.ndarray, level_m: float) -> np.ndarray:
-        p = self.parameters
-        gravity = -p.gravity_m_s2[2]
-        head = np.clip(level_m - z, 0.0, None)
-        return density_from_pressure(p.reference_density_kg_m3 * gravity * head, p.reference_density_kg_m3,
-                                     p.tait_b_pa, p.eos_gamma)
-
     def impose(self, state: ParticleState, cells, constants, dim: int, time_s: float, extrapolate) -> None:
         """The buffers' density and velocity for a rate evaluation at time_s.
         extrapolate(state, cells, ghost_offset): the mDBC fit of each buffer
         particle with a nonzero ghost offset (fsi.sph.terms.mdbc)."""
         outlets = []
-        buffers = self._buffer_rows(state)
         for index, boundary in enumerate(self.boundaries):
-            mine = buffers[state.group[buffers] == index]
+            mine = self._members(state, index)
             if not len(mine):
                 continue
             if boundary.role == INLET:
-                u = boundary.velocity.of(time_s)
-                state.velocity[mine] = 0.0
-                state.velocity[mine, boundary.axis] = boundary.direction * u
-                state.density[mine] = self.hydrostatic_density(state.position[mine, 2],
-                                                               self.level_m(state, index, time_s))
+                self._impose_hydrostatic(state, mine, self.level_m(state, index, time_s), boundary,
+                                         boundary.direction * boundary.velocity.of(time_s))
             else:
                 outlets.append((index, mine))
         if outlets:
             if len(self._ghost) != state.count:
                 self._ghost = np.zeros((state.count, 3))
             elif state.same_rows(self._ghost_mark):
-                self._ghost[self._ghost_rows] = 0.0         # only the rows the last call set
+                clear_rows(self._ghost, self._ghost_rows)     # only the rows the last call set
             else:
                 self._ghost[:] = 0.0                        # renumbered or converted since
             self._ghost_rows = np.concatenate([mine for _, mine in outlets])
             self._ghost_mark = state.rows_mark()
             for index, mine in outlets:
                 boundary = self.boundaries[index]
-                s = boundary.downstream_distance(state.position[mine])
-                self._ghost[mine, boundary.axis] = -2.0 * boundary.direction * np.maximum(s, 0.25 * self.dp)
+                set_ghost_offsets(mine, state.position, self._ghost, boundary.axis, boundary.direction,
+                                  boundary.plane_m, 0.25 * self.dp)
             extrapolate(state, cells, self._ghost)
             for index, mine in outlets:
                 boundary = self.boundaries[index]
@@ -230,16 +235,24 @@ class OpenBoundaries:
                 # density is kernel-deficient near the free surface, and the outlet then drew the channel
                 # down (6 % in 4 s at h / dp = 10)
                 level = self.level_m(state, index, time_s)
-                state.density[mine] = self.hydrostatic_density(state.position[mine, 2], level)
-                if boundary.riemann_base is not None:
-                    state.velocity[mine] = 0.0
-                    state.velocity[mine, boundary.axis] = boundary.direction * self.riemann_velocity(boundary, level)
+                riemann = boundary.riemann_base is not None
+                self._impose_hydrostatic(state, mine, level, boundary, boundary.direction
+                                         * self.riemann_velocity(boundary, level) if riemann else None)
+
+    def _impose_hydrostatic(self, state, rows, level_m, boundary, signed_velocity):
+        """Hydrostatic density below level_m on `rows`, and where
+        signed_velocity [m/s] is given, that velocity along the flow axis."""
+        p = self.parameters
+        impose_hydrostatic(rows, state.position, state.density, state.velocity, level_m, p.reference_density_kg_m3,
+                           -p.reference_density_kg_m3 * p.gravity_m_s2[2], p.tait_b_pa, 1.0 / p.eos_gamma,
+                           boundary.axis, 0.0 if signed_velocity is None else signed_velocity,
+                           signed_velocity is not None)
 
     # -- moving the buffers and converting particles ---------------------------
     def advance(self, state: ParticleState, time_s: float, dt: float) -> bool:
         """Move the buffers over dt to time_s and convert what crossed; True
         where particles were added or removed (rows renumbered)."""
-        added, removed = [], np.zeros(state.count, dtype=bool)
+        added, removed = [], []
         converted = False
         for index, boundary in enumerate(self.boundaries):
             if boundary.role == INLET:
@@ -247,13 +260,15 @@ class OpenBoundaries:
             else:
                 new, gone, changed = self._advance_outlet(state, index, dt)
             added += new
-            removed |= gone
+            removed += [gone] if len(gone) else []
             converted |= changed
-        if removed.any():
-            state.keep(~removed)
+        if removed:
+            keep = np.ones(state.count, dtype=bool)
+            keep[np.concatenate(removed)] = False
+            state.keep(keep)
         if added:
             self._append(state, np.concatenate(added))
-        renumbered = bool(added) or bool(removed.any())
+        renumbered = bool(added) or bool(removed)
         if converted and not renumbered:
             state.row_revision += 1          # kinds changed: an index of the rows' pairs no longer holds
         return renumbered
@@ -262,29 +277,29 @@ class OpenBoundaries:
         boundary, dp = self.boundaries[index], self.dp
         u = boundary.velocity.of(time_s)
         mine = self._members(state, index)
-        state.position[mine, boundary.axis] += boundary.direction * u * dt
+        crossed = move_inlet(mine, state.position, boundary.axis, boundary.direction, boundary.plane_m, u * dt)
         self.ledger.phase_m[index] = (self.ledger.phase_m[index] + u * dt + 0.5 * dp) % dp - 0.5 * dp
-        crossed = mine[boundary.downstream_distance(state.position[mine]) > 0.0]
         new = []
         if len(crossed):
             self._become_fluid(state, crossed)
+            self._forget_members()
             self.ledger.mass_in_kg += float(state.mass[crossed].astype(np.float64).sum())
             self.ledger.particles_in += len(crossed)
             behind = state.position[crossed].copy()
             behind[:, boundary.axis] -= boundary.direction * self.layers[index] * dp
             new.append(behind)
-        gone = np.zeros(state.count, dtype=bool)
+        gone = np.zeros(0, dtype=np.int64)
         # the buffer filled to the level: rows added as it rises, taken away as it falls
         level = self.level_m(state, index, time_s)
         rows_max = int(round((boundary.upper_m[2] - boundary.bottom_m) / dp))
-        target = int(np.clip(np.ceil((level - boundary.bottom_m) / dp - 0.5), 0, rows_max))
+        target = min(max(math.ceil((level - boundary.bottom_m) / dp - 0.5), 0), rows_max)
         held = self.ledger.rows[index]
         if target > held:
             new.append(self._rows(index, held, target))
         elif target < held:
             z_cut = boundary.bottom_m + target * dp
             still = self._members(state, index)
-            gone[still[state.position[still, 2] > z_cut]] = True
+            gone = still[state.position[still, 2] > z_cut]
         self.ledger.rows[index] = target
         return new, gone, bool(len(crossed))
 
@@ -309,13 +324,12 @@ class OpenBoundaries:
     def _advance_outlet(self, state, index, dt):
         boundary = self.boundaries[index]
         mine = self._members(state, index)
-        state.position[mine] += dt * state.velocity[mine]
-        s = boundary.downstream_distance(state.position)
-        # one pass over every particle, the rest over the few inside the zone
-        inside = np.flatnonzero((s > 0.0) & (s <= boundary.thickness_m))
-        inside = inside[state.kind[inside] == FLUID]
-        fluid_out = inside[boundary.across(state.position[inside])]
-        back = mine[s[mine] <= 0.0]                   # flowed back into the domain
+        extent = boundary._extent()
+        # back: flowed back into the domain; past: past the back, or out of the zone's sides
+        back, past = move_outlet(mine, state.position, state.velocity, dt, boundary.axis, boundary.direction,
+                                 boundary.plane_m, boundary.thickness_m, *extent)
+        fluid_out = fluid_inside_zone(state.position, state.kind, boundary.axis, boundary.direction,
+                                      boundary.plane_m, boundary.thickness_m, *extent)
         changed = bool(len(fluid_out) or len(back))
         if len(fluid_out):
             state.kind[fluid_out] = BUFFER
@@ -326,11 +340,10 @@ class OpenBoundaries:
             self._become_fluid(state, back)
             self.ledger.mass_out_kg -= float(state.mass[back].astype(np.float64).sum())
             self.ledger.particles_out -= len(back)
-        gone = np.zeros(state.count, dtype=bool)
-        past = mine[(s[mine] > boundary.thickness_m) | ~boundary.across(state.position[mine])]
-        gone[past] = True
+        if changed:
+            self._forget_members()
         self.ledger.left_run += len(past)
-        return [], gone, changed
+        return [], past, changed
 
     @staticmethod
     def _become_fluid(state: ParticleState, rows: np.ndarray) -> None:

@@ -17,15 +17,20 @@ returns to them. The damped flume: reflection <= 0.10; the closed flume's
 figure is reported beside it (near 1 for a wall).
 
 Active absorption (fsi.bodies.absorption.AbsorbingPiston, Schäffer & Klopman
-2000) is judged in the closed flume, run twice more, with the plain piston
-and with the absorbing one, to a second window: after the wall's reflected
-train has come back to the paddle and whatever it re-reflected has passed the
-gauges whole. The paddle's reflection is the change of the incident (+x)
-complex amplitude between the two windows over the reflected amplitude of
-the first, |Z_I,late - Z_I,early| / |Z_R,early|, for each paddle; the waves
-lose height on the way (the plain paddle, which reflects all, reads 0.59),
-so the absorbing paddle's figure is judged over the plain one's, the same
-path's losses in both: paddle_reflection <= 0.10.
+2000) is judged in the closed flume, run with the plain piston and with the
+absorbing one, by a second pair of gauges a quarter wavelength apart near
+the paddle, over a window in which the wall's reflected train, whole, has
+reached the paddle and whatever the paddle sent out again has passed both
+gauges whole. There the +x wave is the paddle's own plus what it
+re-reflected; the damped flume's +x wave at the same gauges and time is the
+paddle's own alone (same motion, same path, nothing came back to it). So
+paddle_reflection = |a_I - a_I,damped| / |a_R|, the paddle's reflection
+coefficient, <= 0.10 with the absorbing paddle; the plain one's (near 1 for
+a paddle that reflects all) is reported beside it. Measured near the paddle,
+the re-reflected wave travels about a metre, not twice the flume, before it
+is read: the waves lose height on the way, and the incident wave is not
+steady by itself (in the damped flume it changed by 18 % of its amplitude
+between the two windows at the far gauges).
 """
 from __future__ import annotations
 
@@ -42,6 +47,7 @@ from fsi.build.case import Case, CaseBuilder
 from fsi.config import GuardLimits
 from fsi.run.measurements import SurfaceGauges
 from fsi.run.runner import RunResult, run_scene
+from fsi.run.wave_separation import incident_and_reflected
 from fsi.run.scene import Scene
 from fsi.sph.neighbors import CellList
 from fsi.validation.common import Recorder, ValidationCase, case_parameters
@@ -59,6 +65,10 @@ class WaveAbsorptionConfig:
     #: wall's reflection, ramped up as the incident waves were, is whole at the gauges for a period
     #: before the paddle re-reflects it
     gauge_x_m: float = 2.6
+    #: the first of the paddle's pair (the second a quarter wavelength further): past its evanescent
+    #: modes (several depths) and close enough that what it re-reflects is read before the wall's
+    #: second reflection comes back
+    paddle_gauge_x_m: float = 0.6
     damping_start_m: float = 3.5         # the zone's start; full damping one wavelength further
     overlimit_wavelengths: float = 0.5   # full damping on past its end, to the flume's end wall
     reduction_per_s: float = 10.0        # beta (DualSPHysics's default)
@@ -86,29 +96,6 @@ class WaveAbsorptionConfig:
         return self.damping_start_m + (1.0 + self.overlimit_wavelengths) * self.wavelength_m
 
 
-def incident_and_reflected(t: np.ndarray, elevation_1: np.ndarray, elevation_2: np.ndarray, omega: float,
-                           k: float, x_1: float, x_2: float) -> tuple[complex, complex]:
-    """(a_I, a_R), the complex amplitudes of the +x and -x waves at x = 0, from
-    two gauges at x_1 and x_2 [m] (Goda & Suzuki 1976): each series fitted as
-    A cos(ωt) + B sin(ωt) + C by least squares, Z = A - iB, then
-    Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
-    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
-    amplitudes = []
-    for series in (elevation_1, elevation_2):
-        (a, b, _), *_ = np.linalg.lstsq(basis, series, rcond=None)
-        amplitudes.append(a - 1j * b)
-    system = np.array([[np.exp(-1j * k * x_1), np.exp(1j * k * x_1)],
-                       [np.exp(-1j * k * x_2), np.exp(1j * k * x_2)]])
-    incident, reflected = np.linalg.solve(system, np.array(amplitudes))
-    return complex(incident), complex(reflected)
-
-
-def reflection_two_gauges(t, elevation_1, elevation_2, omega, k, x_1, x_2) -> tuple[float, float, float]:
-    """(reflection, |a_I|, |a_R|) by incident_and_reflected."""
-    incident, reflected = incident_and_reflected(t, elevation_1, elevation_2, omega, k, x_1, x_2)
-    return float(abs(reflected) / abs(incident)), float(abs(incident)), float(abs(reflected))
-
-
 class WaveAbsorption2D(ValidationCase):
     name = "wave_absorption2d"
     dims = (2,)
@@ -133,6 +120,9 @@ class WaveAbsorption2D(ValidationCase):
     def gauges_m(self) -> tuple[float, float]:
         return self.config.gauge_x_m, self.config.gauge_x_m + 0.25 * self.config.wavelength_m
 
+    def paddle_gauges_m(self) -> tuple[float, float]:
+        return self.config.paddle_gauge_x_m, self.config.paddle_gauge_x_m + 0.25 * self.config.wavelength_m
+
     def window_s(self) -> tuple[float, float]:
         """From the wall's reflection, whole (past the paddle's two-period
         ramp, twice: the reflected train ramps up as the incident one did),
@@ -146,18 +136,18 @@ class WaveAbsorption2D(ValidationCase):
         stop = (2 * end + first) / c.group_velocity_m_s
         return start, max(stop, start + c.period_s)
 
-    def late_window_s(self) -> tuple[float, float]:
-        """After the wall's reflected train, whole, has gone back to the
-        paddle and what the paddle sent out again has passed the second
-        gauge: the first window moved by the trip gauges - paddle - gauges
-        and a ramp; one and a half periods long at least."""
+    def paddle_window_s(self) -> tuple[float, float]:
+        """From the paddle's re-reflection of the wall's reflected train,
+        whole (past two ramps), passing the paddle's second gauge, for two
+        periods; the wall's second reflection comes back to the gauges much
+        later."""
         c = self.config
-        first, second = self.gauges_m()
-        start = self.window_s()[0] + (first + second) / c.group_velocity_m_s + 2 * c.period_s
-        return start, start + max(self.window_s()[1] - self.window_s()[0], 1.5 * c.period_s)
+        ramp = 2 * c.period_s
+        start = 2 * ramp + (2 * c.flume_end_m + self.paddle_gauges_m()[1]) / c.group_velocity_m_s
+        return start, start + 2 * c.period_s
 
     def end_time_s(self) -> float:
-        return self.late_window_s()[1]
+        return max(self.window_s()[1], self.paddle_window_s()[1])
 
     def build(self, dp: float, damped: bool = True, absorbing: bool = False) -> Case:
         c = self.config
@@ -172,9 +162,9 @@ class WaveAbsorption2D(ValidationCase):
         builder = CaseBuilder(parameters)
         builder.add_tank((back - dp, 0, 0), (end, 0, top))
         builder.add_fluid_block((0, 0, 0), (end, 0, c.depth_m))
-        # read two spacings in front of the face: at x0 = d (past the evanescent modes) the paddle's
-        # wave is already 30 % under the linear target it compares with, and the absorber read that
-        # deficit as a returned wave (paddle_reflection 0.97 against 0.59 for the plain paddle)
+        # read two spacings in front of the face: read at half the depth, the incident wave changed
+        # between the windows by 0.15 of its amplitude against 0.10 (the absorber's near field is
+        # in its measured transfer function either way; further off, the delay is longer)
         motion = AbsorbingPiston(piston, gauge_offset_m=2 * dp) if absorbing else piston
         builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle")
         if damped:
@@ -186,12 +176,14 @@ class WaveAbsorption2D(ValidationCase):
 
     def _gauge_recorder(self, case: Case) -> Recorder:
         top = 3.0 * self.config.depth_m
-        gauges = SurfaceGauges("gauges", np.array([[x, 0.0] for x in self.gauges_m()]), 0.0, top)
+        columns = [[x, 0.0] for x in (*self.gauges_m(), *self.paddle_gauges_m())]
+        gauges = SurfaceGauges("gauges", np.array(columns), 0.0, top)
 
         def measure(simulation):
             cells = CellList.build(simulation.state.position, simulation.parameters.support_radius_m)
             elevation = gauges.sample(simulation, cells)["elevation_m"] - self.config.depth_m
-            return {"eta_1_m": float(elevation[0]), "eta_2_m": float(elevation[1])}
+            return {"eta_1_m": float(elevation[0]), "eta_2_m": float(elevation[1]),
+                    "eta_paddle_1_m": float(elevation[2]), "eta_paddle_2_m": float(elevation[3])}
 
         return Recorder(measure, self.config.sample_interval_s)
 
@@ -205,43 +197,48 @@ class WaveAbsorption2D(ValidationCase):
                       sample_interval_s=math.inf, guards=GuardLimits(), recorder=recorder)
         return run_scene(scene, progress=progress), recorder
 
-    def amplitudes(self, recorder: Recorder, window_s: tuple[float, float]) -> tuple[complex, complex]:
-        """(a_I, a_R) over a window; a run cut shorter than it: its last period."""
+    def amplitudes(self, recorder: Recorder, window_s: tuple[float, float], at_paddle: bool = False
+                   ) -> tuple[complex, complex]:
+        """(a_I, a_R) over a window by the far pair of gauges or the paddle's;
+        a run cut shorter than it: its last period."""
         c = self.config
         t = recorder.column("time_s")
         window = (t >= window_s[0]) & (t <= window_s[1])
         if window.sum() < 4:
             window = t >= t[-1] - c.period_s
-        x_1, x_2 = self.gauges_m()
-        return incident_and_reflected(t[window], recorder.column("eta_1_m")[window],
-                                      recorder.column("eta_2_m")[window], 2 * math.pi / c.period_s,
-                                      c.wave_number_m, x_1, x_2)
+        (x_1, x_2), (first, second) = ((self.paddle_gauges_m(), ("eta_paddle_1_m", "eta_paddle_2_m")) if at_paddle
+                                       else (self.gauges_m(), ("eta_1_m", "eta_2_m")))
+        return incident_and_reflected(t[window], recorder.column(first)[window], recorder.column(second)[window],
+                                      2 * math.pi / c.period_s, c.wave_number_m, x_1, x_2)
 
     def reflection(self, recorder: Recorder) -> tuple[float, float, float]:
         incident, reflected = self.amplitudes(recorder, self.window_s())
         return abs(reflected) / abs(incident), abs(incident), abs(reflected)
 
-    def paddle_reflection(self, recorder: Recorder) -> float:
-        incident, reflected = self.amplitudes(recorder, self.window_s())
-        later, _ = self.amplitudes(recorder, self.late_window_s())
-        return abs(later - incident) / abs(reflected)
+    def paddle_reflection(self, recorder: Recorder, damped: Recorder) -> float:
+        """What the paddle of the closed run `recorder` re-reflected, over
+        what came back to it (module docstring); `damped`: the damped run."""
+        incident, reflected = self.amplitudes(recorder, self.paddle_window_s(), at_paddle=True)
+        undisturbed, _ = self.amplitudes(damped, self.paddle_window_s(), at_paddle=True)
+        return abs(incident - undisturbed) / abs(reflected)
 
     def run(self, dp=None, end_time_s=None, progress=False, plot_path=None, adapter=None) -> RunResult:
         c = self.config
         dp = dp if dp is not None else self.default_dp()
         end = end_time_s or self.end_time_s()
-        damped, damped_gauges = self._one(dp, True, min(end, self.window_s()[1]), progress)
+        damped, damped_gauges = self._one(dp, True, end, progress)
         closed, closed_gauges = self._one(dp, False, end, progress)
         active, active_gauges = self._one(dp, False, end, progress, absorbing=True)
         reflection, incident, reflected = self.reflection(damped_gauges)
         closed_reflection, closed_incident, _ = self.reflection(closed_gauges)
         metrics = {"reflection": reflection, "reflection_closed": closed_reflection,
-                   "paddle_reflection_active": self.paddle_reflection(active_gauges),
-                   "paddle_reflection_passive": self.paddle_reflection(closed_gauges),
+                   "paddle_reflection_active": self.paddle_reflection(active_gauges, damped_gauges),
+                   "paddle_reflection_passive": self.paddle_reflection(closed_gauges, damped_gauges),
                    "incident_height_m": 2 * incident, "incident_height_closed_m": 2 * closed_incident,
                    "incident_height_error": abs(2 * incident - c.wave_height_m) / c.wave_height_m,
-                   "window_s": list(self.window_s()), "late_window_s": list(self.late_window_s())}
-        metrics["paddle_reflection"] = metrics["paddle_reflection_active"] / metrics["paddle_reflection_passive"]
+                   "window_s": list(self.window_s()), "paddle_window_s": list(self.paddle_window_s())}
+        metrics["paddle_reflection"] = metrics["paddle_reflection_active"]
+        metrics["paddle_reflection_ratio"] = metrics["paddle_reflection_active"] / metrics["paddle_reflection_passive"]
         if plot_path is not None:
             self._plot(damped_gauges, closed_gauges, active_gauges, Path(plot_path))
         runs = (damped, closed, active)
@@ -254,9 +251,10 @@ class WaveAbsorption2D(ValidationCase):
             leaked_fluid=sum(r.leaked_fluid for r in runs),
             reference={"reflection": f"<= {REFLECTION_TOLERANCE} (Goda & Suzuki 1976, the damped flume)",
                        "reflection_closed": "reported: the flume closed by a wall",
-                       "paddle_reflection": f"<= {REFLECTION_TOLERANCE} (the absorbing piston's over the plain one's)",
-                       "paddle_reflection_passive": "reported: the plain piston, which reflects all, after the "
-                                                    "path's losses"},
+                       "paddle_reflection": f"<= {REFLECTION_TOLERANCE} (the absorbing piston's, by the gauges "
+                                            "near it)",
+                       "paddle_reflection_passive": "reported: the plain piston, which reflects all, by the same "
+                                                    "gauges"},
             passed=(status == "completed" and reflection <= REFLECTION_TOLERANCE
                     and metrics["paddle_reflection"] <= REFLECTION_TOLERANCE
                     and end >= self.end_time_s() - 1e-9),
@@ -270,9 +268,11 @@ class WaveAbsorption2D(ValidationCase):
         for axis, recorder, title in ((axes[0], damped, "damping zone"), (axes[1], closed, "closed by a wall"),
                                       (axes[2], active, "closed by a wall, absorbing piston")):
             t = recorder.column("time_s")
-            axis.plot(t, recorder.column("eta_1_m"), label="gauge 1")
+            axis.plot(t, recorder.column("eta_1_m"), label=f"gauge 1 ({self.gauges_m()[0]:.2f} m)")
             axis.plot(t, recorder.column("eta_2_m"), label="gauge 2 (L/4 further)")
-            for start, stop in (self.window_s(), self.late_window_s()):
+            axis.plot(t, recorder.column("eta_paddle_1_m"), lw=0.8,
+                      label=f"paddle's first gauge ({self.paddle_gauges_m()[0]:.2f} m)")
+            for start, stop in (self.window_s(), self.paddle_window_s()):
                 axis.axvspan(start, stop, color="0.9")
             axis.set(ylabel="elevation [m]", title=f"{self.name}: {title}")
             axis.grid(alpha=0.3)

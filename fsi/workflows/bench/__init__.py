@@ -200,7 +200,7 @@ def best_of_repeats(measurements: list[dict]) -> list[dict]:
     return best
 
 
-PHASES = ("neighbours", "fluid_forces", "integration", "coupling", "output", "other")
+PHASES = ("neighbours", "fluid_forces", "integration", "coupling", "output", "open_boundaries", "other")
 
 
 def print_table(results: list[dict], file=None) -> None:
