@@ -24,7 +24,7 @@ from fsi.memory import release_freed_memory
 from fsi.bodies.backends import DEFAULT_BACKEND, make_adapter
 from fsi.bodies.types import RigidBodyAdapter
 from fsi.bodies.coupling import BodyCoupling
-from fsi.sph.interpolation import WET_FRACTION, surface_elevation
+from fsi.sph.interpolation import GAUGE_STEP, free_surface_elevation
 from fsi.sph.neighbors import CellList, GridStorage
 from fsi.sph.particles import ParticleState
 from fsi.sph.periodic import PeriodicImages, bodies_near_faces, wrap_fluid
@@ -32,8 +32,7 @@ from fsi.sph.open_boundary import OpenBoundaries
 from fsi.build.preflight import check_case
 from fsi.sph.rates import FluidRates, Rates
 from fsi.sph.terms.damping import apply_damping
-from fsi.sph.terms.mdbc import EXTRAPOLATE_MODE, apply_mdbc, mdbc_boundary_density
-from fsi.sph.groups import GridArrays, ParticleArrays
+from fsi.sph.terms.mdbc import apply_mdbc
 from fsi.sph.terms.shepard import apply_shepard
 from fsi.sph.timestep import stable_time_step
 
@@ -166,7 +165,7 @@ class Simulation:
                     time_s)
         if self.open_boundaries is not None:     # the buffers' imposed and extrapolated values
             self._timed("open_boundaries", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
-                        self.parameters.dim, time_s, self._extrapolate_buffers)
+                        self.parameters.dim, time_s)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
             self._timed("fluid_forces", apply_mdbc, seen, self.cells, self.fluid_rates.constants, self.parameters.dim,
                         self.parameters.mdbc_slip)
@@ -181,21 +180,12 @@ class Simulation:
         """Each absorbing paddle reads the elevation in front of its face
         (on the step's grid, as a wave gauge reads it: fsi.sph.interpolation)
         and corrects its motion to time_s."""
-        state, cells, c = self.state, self.cells, self.fluid_rates.constants
-        elevation = np.empty(1)
+        bottom, top = np.array([self.case.domain.lower_m[2]]), np.array([self.case.domain.upper_m[2]])
         for motion in self.absorbers.values():
             column = np.array([[motion.gauge_x_m(time_s - dt), 0.0]])
-            surface_elevation(column, np.array([self.case.domain.lower_m[2]]), np.array([self.case.domain.upper_m[2]]),
-                              0.25 * self.parameters.particle_spacing_m, state.position, state.density, state.mass,
-                              state.kind, cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape,
-                              cells.reach, c.h, c.alpha_d, c.kernel_id, WET_FRACTION, elevation)
+            elevation = free_surface_elevation(self.state, self.cells, self.fluid_rates.constants, column,
+                                               bottom, top, GAUGE_STEP * self.parameters.particle_spacing_m)
             motion.observe(float(elevation[0]) - motion.level_m(), time_s, dt)
-
-    def _extrapolate_buffers(self, state: ParticleState, cells: CellList, ghost_offset: np.ndarray) -> None:
-        """Density and velocity of the buffer particles with a ghost offset,
-        by the mDBC fit at their mirror points (fsi.sph.terms.mdbc)."""
-        mdbc_boundary_density(ParticleArrays.of(state), ghost_offset, GridArrays.of(cells), self.fluid_rates.constants,
-                              self.parameters.dim, EXTRAPOLATE_MODE)
 
     def _with_images(self, state: ParticleState) -> ParticleState:
         """`state` with its periodic images after its rows (fsi.sph.periodic);

@@ -42,6 +42,7 @@ import numpy as np
 
 from fsi.build.boxes import whole_spacings
 from fsi.build.case import CaseBuilder
+from fsi.build.open_boundaries import thinnest_buffer_m
 from fsi.config import ConfigError, SPHParameters, dam_break_sound_speed
 from fsi.build.geometry import polygon_prism
 from fsi.run.measurements import BodyGaps, SurfaceGauges
@@ -135,6 +136,12 @@ def criteria(vehicle: str = "small passenger vehicle") -> dict:
     raise KeyError(f"no Shand (2011) criteria for {vehicle!r}")
 
 
+def _require_positive(config: CarParkConfig, *names: str) -> None:
+    for name in names:
+        if not getattr(config, name) > 0:
+            raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
+
+
 def inflow_hydrograph(config: CarParkConfig) -> Hydrograph:
     """The inlet's flood at lab scale: the CSV's, or the smooth rise."""
     if config.hydrograph_file:
@@ -143,9 +150,7 @@ def inflow_hydrograph(config: CarParkConfig) -> Hydrograph:
             raise ConfigError(f"car_park: the hydrograph {config.hydrograph_file} needs a depth column h: the "
                               "car park starts dry, so there is no water for the inlet to take its level from")
         return flood
-    for name in ("inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s"):
-        if not getattr(config, name) > 0:
-            raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
+    _require_positive(config, "inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s")
     t = np.linspace(0.0, config.inflow_rise_s, 21)
     rise = 0.5 * (1.0 - np.cos(np.pi * t / config.inflow_rise_s))
     return Hydrograph(tuple(t), tuple(rise * config.inflow_velocity_full_m_s / math.sqrt(config.scale)),
@@ -153,10 +158,8 @@ def inflow_hydrograph(config: CarParkConfig) -> Hydrograph:
 
 
 def build(config: CarParkConfig = CarParkConfig()) -> Scene:
-    for name in ("reservoir_length_m", "reservoir_height_m", "car_park_length_m", "scale", "car_length_full_m",
-                 "car_height_full_m", "flotation_depth_full_m"):
-        if not getattr(config, name) > 0:
-            raise ConfigError(f"car_park: {name} must be positive, got {getattr(config, name)}")
+    _require_positive(config, "reservoir_length_m", "reservoir_height_m", "car_park_length_m", "scale",
+                      "car_length_full_m", "car_height_full_m", "flotation_depth_full_m")
     if config.inflow not in ("dam_break", "hydrograph"):
         raise ConfigError(f"car_park: inflow is 'dam_break' or 'hydrograph', got {config.inflow!r}")
     dp = config.particle_spacing_m
@@ -167,7 +170,7 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     flood = inflow_hydrograph(config) if config.inflow == "hydrograph" else None
     if flood is not None:
         # the flood's own depth sets the walls and the sound speed (a dam break of that depth is the fastest it gets)
-        h0 = whole_spacings(max(max(flood.depth_m or (0.0,)), 2 * dp), dp)
+        h0 = whole_spacings(max(max(flood.depth_m), 2 * dp), dp)
     parameters = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=dam_break_sound_speed(h0),
                                artificial_viscosity_alpha=config.artificial_viscosity_alpha,
                                density_diffusion=config.density_diffusion)
@@ -202,7 +205,7 @@ def _flood_entrance(builder: CaseBuilder, parameters: SPHParameters, flood: Hydr
     there). A first column of water one dp wide at x = 0, one dp deep, so
     that the case has fluid at t = 0 (the inlet's level is its own)."""
     dp, layers = parameters.particle_spacing_m, parameters.wall_layers
-    buffer = math.ceil(parameters.support_radius_m / dp) * dp
+    buffer = thinnest_buffer_m(parameters)
     builder.add_boundary_block((-2 * buffer, 0, -layers * dp), (floor_length_m + layers * dp, 0, 0))
     builder.add_boundary_block((floor_length_m, 0, 0), (floor_length_m + layers * dp, 0, height_m))
     builder.add_inlet((-buffer, 0, 0), (0, 0, height_m), "+x", velocity_m_s=flood, depth_m=flood)

@@ -26,7 +26,7 @@ def made_by_the_paddle(paddle, time_s, efficiency=EFFICIENCY, lag_rad=LAG_RAD):
     velocity, quadrature = paddle._basis(time_s)
     velocity += paddle.correction_velocity_m_s
     quadrature += paddle.omega_rad_s * paddle.correction_m
-    linear = paddle.target.wave_height_m / paddle.target.stroke_m / paddle.omega_rad_s
+    linear = 1 / paddle.linear_gain_per_s
     return efficiency * linear * (math.cos(lag_rad) * velocity + math.sin(lag_rad) * quadrature)
 
 
@@ -43,7 +43,7 @@ def test_the_paddle_measures_its_own_transfer_function_before_it_absorbs():
     assert paddle.gain_per_s == 0.0 and paddle.response is None
     calibrated(paddle, efficiency=0.6, lag_rad=0.3)
     alpha, beta = paddle.response
-    linear = paddle.target.wave_height_m / paddle.target.stroke_m / paddle.omega_rad_s
+    linear = 1 / paddle.linear_gain_per_s
     assert math.hypot(alpha, beta) == pytest.approx(0.6 * linear, rel=1e-3)
     assert math.atan2(beta, alpha) == pytest.approx(0.3, abs=1e-3)
     assert paddle.gain_per_s == pytest.approx(paddle.linear_gain_per_s / 0.6, rel=1e-3)
@@ -79,8 +79,7 @@ def reflected_by_the_paddle(offset_m, periods=12, dt=1e-3):
         own = made_by_the_paddle(paddle, t)
         paddle.observe(own + 2 * math.cos(k * offset_m) * incoming_at_face, t, dt)
         # at the gauge: the fixed wall's reflection of the incoming wave (x0 later) and the correction's wave
-        correction = (EFFICIENCY * paddle.target.wave_height_m / paddle.target.stroke_m / omega
-                      * (math.cos(LAG_RAD) * paddle.correction_velocity_m_s
+        correction = (EFFICIENCY / paddle.linear_gain_per_s * (math.cos(LAG_RAD) * paddle.correction_velocity_m_s
                          + math.sin(LAG_RAD) * omega * paddle.correction_m))
         delayed = amplitude * math.sin(omega * (t - t0) - k * offset_m) if t - t0 >= paddle.travel_s else 0.0
         sent_back.append(delayed + correction)

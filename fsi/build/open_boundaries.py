@@ -3,6 +3,8 @@ from its box and flow direction, its input checked, and its first
 particles, the box's lattice below the water level at t = 0."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fsi.build.boxes import cells_that_fit, lattice
@@ -11,6 +13,12 @@ from fsi.sph.hydrograph import Hydrograph, Law
 from fsi.sph.open_boundary import INLET, OUTLET, OpenBoundary
 
 FLOW_DIRECTIONS = {"+x": (0, 1), "-x": (0, -1), "+y": (1, 1), "-y": (1, -1)}
+
+
+def thinnest_buffer_m(parameters) -> float:
+    """The thinnest buffer [m] a zone may have: whole spacings, at least a kernel support."""
+    dp = parameters.particle_spacing_m
+    return math.ceil(parameters.support_radius_m / dp) * dp
 
 
 def make_open_boundary(role: str, lower, upper, flow: str, velocity_m_s, depth_m, parameters,
@@ -40,7 +48,7 @@ def make_open_boundary(role: str, lower, upper, flow: str, velocity_m_s, depth_m
         raise ConfigError(f"{name}: the buffer is {layers * dp:.4g} m thick along {flow[1]} ({layers} particles), "
                           f"thinner than the kernel support {parameters.support_radius_m:.4g} m: the fluid next "
                           f"to the plane would miss neighbours; make it at least "
-                          f"{int(np.ceil(parameters.support_radius_m / dp))} dp thick")
+                          f"{round(thinnest_buffer_m(parameters) / dp)} dp thick")
     velocity = Law(velocity_m_s, "velocity", f"{name}'s velocity_m_s") if role == INLET else Law(None)
     if isinstance(depth_m, Hydrograph):
         depth = Law(depth_m, "depth", f"{name}'s depth_m") if depth_m.depth_m is not None else Law(None)
@@ -98,5 +106,5 @@ def open_boundary_problems(boundaries, domain, periodic) -> list[str]:
     return problems
 
 
-__all__ = ["INLET", "OUTLET", "FLOW_DIRECTIONS", "make_open_boundary", "initial_buffer_points",
+__all__ = ["INLET", "OUTLET", "FLOW_DIRECTIONS", "thinnest_buffer_m", "make_open_boundary", "initial_buffer_points",
            "open_boundary_problems"]

@@ -9,8 +9,6 @@ misses; it is zero to round-off unless a particle was lost unaccounted for.
 """
 from __future__ import annotations
 
-import numpy as np
-
 
 def ledger_row(simulation) -> dict:
     """What has crossed so far [kg; kg/m in 2D] and the fluid's mass now:
@@ -20,7 +18,7 @@ def ledger_row(simulation) -> dict:
     state, ledger = simulation.state, simulation.open_boundaries.ledger
     fluid = state.fluid
     return {"mass_in_kg": ledger.mass_in_kg, "mass_out_kg": ledger.mass_out_kg,
-            "fluid_mass_kg": float(state.mass[fluid].astype(np.float64).sum()),
+            "fluid_mass_kg": state.mass_of(fluid),
             "lost_mass_kg": (simulation.removed_fluid + simulation.excluded_fluid)
             * simulation.parameters.particle_mass_kg,
             "particles_in": ledger.particles_in, "particles_out": ledger.particles_out,
@@ -37,7 +35,7 @@ class OpenBoundaryFlow:
 
     def __init__(self, simulation):
         state = simulation.state
-        self.start_mass_kg = float(state.mass[state.fluid].astype(np.float64).sum())
+        self.start_mass_kg = state.mass_of(state.fluid)
         self.start_particles = int(state.fluid.sum())
 
     def sample(self, simulation, cells=None) -> dict:

@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from numba import njit
 
-from fsi.sph.interpolation import WET_FRACTION, kernel_sums, surface_elevation
+from fsi.sph.interpolation import GAUGE_STEP, free_surface_elevation
 from fsi.sph.neighbors import CellList
 from fsi.run.probes import pressure_at
 
@@ -68,14 +67,9 @@ class SurfaceGauges:
         return cls(name, np.stack([x, np.full(len(x), y_m)], axis=1), ground, top_z_m)
 
     def sample(self, simulation, cells: CellList) -> dict[str, np.ndarray]:
-        state = simulation.state
-        c = simulation.fluid_rates.constants
-        step = 0.25 * simulation.parameters.particle_spacing_m
-        elevation = np.empty(len(self.columns_xy))
-        surface_elevation(self.columns_xy, self.ground_z_m, np.full(len(self.columns_xy), self.top_z_m), step,
-                           state.position, state.density, state.mass, state.kind,
-                           cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
-                           c.h, c.alpha_d, c.kernel_id, WET_FRACTION, elevation)
+        elevation = free_surface_elevation(simulation.state, cells, simulation.fluid_rates.constants, self.columns_xy,
+                                           self.ground_z_m, np.full(len(self.columns_xy), self.top_z_m),
+                                           GAUGE_STEP * simulation.parameters.particle_spacing_m)
         depth = np.where(np.isnan(elevation), 0.0, np.maximum(elevation - self.ground_z_m, 0.0))
         return {"elevation_m": elevation, "depth_m": depth}
 

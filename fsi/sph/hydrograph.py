@@ -93,14 +93,6 @@ class Hydrograph:
     def depth(self, time_s: float) -> float | None:
         return None if self.depth_m is None else float(np.interp(time_s, self.time_s, self.depth_m))
 
-    @property
-    def least_velocity_m_s(self) -> float:
-        return min(self.velocity_m_s)
-
-    @property
-    def greatest_depth_m(self) -> float | None:
-        return None if self.depth_m is None else max(self.depth_m)
-
 
 class Law:
     """A value in time, from a number, a function of t [s] or a Hydrograph
@@ -110,22 +102,20 @@ class Law:
         self.name = name
         self.constant = None
         self.function: Callable[[float], float] | None = None
+        self.column: tuple | None = None          # a hydrograph's rows of this value (None: not a table)
         if isinstance(value, Hydrograph):
-            self.function = value.velocity if hydrograph_column == "velocity" else value.depth
-            self.hydrograph = value
+            velocity = hydrograph_column == "velocity"
+            self.function = value.velocity if velocity else value.depth
+            self.column = (value.velocity_m_s if velocity else value.depth_m) or ()
         elif callable(value):
             self.function = value
-            self.hydrograph = None
-        elif value is None:
-            self.hydrograph = None
-        else:
+        elif value is not None:
             try:
                 self.constant = float(value)
             except (TypeError, ValueError):
                 raise ConfigError(f"{name} is a number, a function of time or a Hydrograph, got {value!r}") from None
             if not math.isfinite(self.constant):
                 raise ConfigError(f"{name} must be finite, got {value!r}")
-            self.hydrograph = None
 
     @property
     def given(self) -> bool:
@@ -139,15 +129,14 @@ class Law:
         value = self.function(time_s)
         return None if value is None else float(value)
 
-    def samples(self, end_s: float = 0.0) -> np.ndarray:
+    def samples(self) -> np.ndarray:
         """Values it takes that a check before the run can see: the table's
-        rows, or the function at t = 0 and (where given) at end_s."""
+        rows, or the function at t = 0."""
         if self.constant is not None:
             return np.array([self.constant])
-        if self.hydrograph is not None:
-            column = self.hydrograph.velocity_m_s if self.function == self.hydrograph.velocity else self.hydrograph.depth_m
-            return np.asarray(column if column is not None else [], dtype=float)
+        if self.column is not None:
+            return np.asarray(self.column, dtype=float)
         if self.function is not None:
-            values = [self.function(0.0)] + ([self.function(end_s)] if end_s > 0 else [])
-            return np.array([v for v in values if v is not None], dtype=float)
+            value = self.function(0.0)
+            return np.array([] if value is None else [value], dtype=float)
         return np.zeros(0)

@@ -52,6 +52,8 @@ def kernel_sums(x, y, z, cell, position, density, mass, kind, values, fluid_only
 #: the free-surface criterion of DualSPHysics's GaugeSwl (masslimit 0.5 of the
 #: full-support sum). A lone droplet (V W(0) < 0.5) does not count.
 WET_FRACTION = 0.5
+#: a wave gauge's samples down its line, in dp (linearly interpolated between them)
+GAUGE_STEP = 0.25
 
 
 @njit(cache=True)
@@ -80,3 +82,14 @@ def surface_elevation(columns_xy, z_bottom, z_top, step, position, density, mass
                 break
             above = fraction
             z -= step
+
+
+def free_surface_elevation(state, cells, constants, columns_xy, z_bottom, z_top, step: float) -> "np.ndarray":
+    """(G,) m, surface_elevation on the lines columns_xy ((G, 2) m) from
+    z_top down to z_bottom ((G,) m each) for `state` on its grid `cells`,
+    with the fluid rates' kernel `constants`; NaN where a line is dry."""
+    elevation = np.empty(len(columns_xy))
+    surface_elevation(columns_xy, z_bottom, z_top, step, state.position, state.density, state.mass, state.kind,
+                      cells.cell_start, cells.order, cells.origin, cells.cell_size, cells.shape, cells.reach,
+                      constants.h, constants.alpha_d, constants.kernel_id, WET_FRACTION, elevation)
+    return elevation

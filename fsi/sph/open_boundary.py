@@ -39,6 +39,7 @@ from fsi.sph.hydrograph import Law
 from fsi.sph.open_boundary_kernels import (buffer_members, clear_rows, fluid_inside_zone, highest_fluid_near_plane,
                                            impose_hydrostatic, move_inlet, move_outlet, set_ghost_offsets)
 from fsi.sph.particles import FIELD_DTYPES, NO_GROUP, ParticleKind, ParticleState
+from fsi.sph.terms.mdbc import extrapolate_from_fluid
 
 INLET, OUTLET = "inlet", "outlet"
 FLUID = int(ParticleKind.FLUID)
@@ -88,10 +89,6 @@ class OpenBoundary:
     def bottom_m(self) -> float:
         return float(self.lower_m[2])
 
-    def downstream_distance(self, position: np.ndarray) -> np.ndarray:
-        """(N,) m, how far each point lies downstream of the open plane."""
-        return self.direction * (position[:, self.axis] - self.plane_m)
-
     def level_m(self, position: np.ndarray, time_s: float, support_m: float, dp: float,
                 kind: np.ndarray | None = None) -> float:
         """The water level z [m] at the zone: its floor plus the prescribed
@@ -104,24 +101,16 @@ class OpenBoundary:
             return self.bottom_m + depth
         if kind is None:
             kind = np.full(len(position), FLUID, dtype=np.int8)
-        highest = highest_fluid_near_plane(position, kind, self.axis, self.plane_m, support_m, *self._extent())
+        highest = highest_fluid_near_plane(position, kind, self.axis, self.plane_m, support_m, *self.extent())
         return highest + 0.5 * dp if np.isfinite(highest) else self.bottom_m
 
-    def _extent(self) -> tuple:
-        """(lower (3,), upper (3,), other axis or -1): the box across the flow
-        that across() tests (-1: 2D, the x-z plane, z only)."""
+    def extent(self) -> tuple:
+        """(lower (3,), upper (3,), other axis or -1): the zone's box across
+        the flow, z and the other horizontal axis (-1: 2D, the x-z plane, z
+        only), as the particle passes test it."""
         other = 1 - self.axis
         flat = other == 1 and self.upper_m[1] == self.lower_m[1]
         return self.lower_m, self.upper_m, -1 if flat else other
-
-    def across(self, position: np.ndarray) -> np.ndarray:
-        """(N,) bool, whether each point lies within the zone's extent across
-        the flow (the other horizontal axis in 3D; z within the box)."""
-        lower, upper, other = self._extent()
-        inside = (position[:, 2] >= lower[2]) & (position[:, 2] <= upper[2])
-        if other < 0:
-            return inside
-        return inside & (position[:, other] >= lower[other]) & (position[:, other] <= upper[other])
 
 
 @dataclass
@@ -201,10 +190,9 @@ class OpenBoundaries:
         depth = max(level_m - boundary.bottom_m, 0.0)
         return base_velocity + 2.0 * (np.sqrt(gravity * depth) - np.sqrt(gravity * base_depth))
 
-    def impose(self, state: ParticleState, cells, constants, dim: int, time_s: float, extrapolate) -> None:
-        """The buffers' density and velocity for a rate evaluation at time_s.
-        extrapolate(state, cells, ghost_offset): the mDBC fit of each buffer
-        particle with a nonzero ghost offset (fsi.sph.terms.mdbc)."""
+    def impose(self, state: ParticleState, cells, constants, dim: int, time_s: float) -> None:
+        """The buffers' density and velocity for a rate evaluation at time_s
+        (cells: the state's grid, constants: the fluid rates')."""
         outlets = []
         for index, boundary in enumerate(self.boundaries):
             mine = self._members(state, index)
@@ -228,7 +216,7 @@ class OpenBoundaries:
                 boundary = self.boundaries[index]
                 set_ghost_offsets(mine, state.position, self._ghost, boundary.axis, boundary.direction,
                                   boundary.plane_m, 0.25 * self.dp)
-            extrapolate(state, cells, self._ghost)
+            extrapolate_from_fluid(state, cells, constants, dim, self._ghost)
             for index, mine in outlets:
                 boundary = self.boundaries[index]
                 # hydrostatic below the level, prescribed or the fluid's at the plane: the mDBC fit of the
@@ -283,7 +271,7 @@ class OpenBoundaries:
         if len(crossed):
             self._become_fluid(state, crossed)
             self._forget_members()
-            self.ledger.mass_in_kg += float(state.mass[crossed].astype(np.float64).sum())
+            self.ledger.mass_in_kg += state.mass_of(crossed)
             self.ledger.particles_in += len(crossed)
             behind = state.position[crossed].copy()
             behind[:, boundary.axis] -= boundary.direction * self.layers[index] * dp
@@ -305,15 +293,15 @@ class OpenBoundaries:
 
     def _rows(self, index: int, first: int, end: int) -> np.ndarray:
         """(M, 3) m, the buffer particles of lattice rows first..end-1 at the inlet's present phase."""
-        boundary, dp, dim = self.boundaries[index], self.dp, self.parameters.dim
+        boundary, dp = self.boundaries[index], self.dp
         columns = -(np.arange(self.layers[index]) + 0.5) * dp + self.ledger.phase_m[index]
         z = boundary.bottom_m + (np.arange(first, end) + 0.5) * dp
-        other = 1 - boundary.axis
-        if dim == 3 or other == 1 and boundary.upper_m[1] > boundary.lower_m[1]:
-            width = boundary.upper_m[other] - boundary.lower_m[other]
-            across = boundary.lower_m[other] + (np.arange(int(round(width / dp))) + 0.5) * dp
+        lower, upper, other = boundary.extent()
+        if other >= 0:
+            across = lower[other] + (np.arange(int(round((upper[other] - lower[other]) / dp))) + 0.5) * dp
         else:
             across = np.array([0.0])
+            other = 1                                  # 2D: the columns stand at y = 0
         grid = np.array(np.meshgrid(columns, across, z, indexing="ij")).reshape(3, -1).T
         points = np.zeros((len(grid), 3))
         points[:, boundary.axis] = boundary.plane_m + boundary.direction * grid[:, 0]
@@ -324,7 +312,7 @@ class OpenBoundaries:
     def _advance_outlet(self, state, index, dt):
         boundary = self.boundaries[index]
         mine = self._members(state, index)
-        extent = boundary._extent()
+        extent = boundary.extent()
         # back: flowed back into the domain; past: past the back, or out of the zone's sides
         back, past = move_outlet(mine, state.position, state.velocity, dt, boundary.axis, boundary.direction,
                                  boundary.plane_m, boundary.thickness_m, *extent)
@@ -334,11 +322,11 @@ class OpenBoundaries:
         if len(fluid_out):
             state.kind[fluid_out] = BUFFER
             state.group[fluid_out] = index
-            self.ledger.mass_out_kg += float(state.mass[fluid_out].astype(np.float64).sum())
+            self.ledger.mass_out_kg += state.mass_of(fluid_out)
             self.ledger.particles_out += len(fluid_out)
         if len(back):
             self._become_fluid(state, back)
-            self.ledger.mass_out_kg -= float(state.mass[back].astype(np.float64).sum())
+            self.ledger.mass_out_kg -= state.mass_of(back)
             self.ledger.particles_out -= len(back)
         if changed:
             self._forget_members()

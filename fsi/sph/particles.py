@@ -155,6 +155,11 @@ class ParticleState:
             if len(array) == count:
                 setattr(self, name, np.concatenate([array, np.asarray(rows[name], dtype=array.dtype)]))
 
+    def mass_of(self, rows) -> float:
+        """The mass [kg; kg/m in 2D] of the particles `rows` (indices or a
+        mask), summed in double precision."""
+        return float(self.mass[rows].astype(np.float64).sum())
+
     def keep(self, mask: np.ndarray) -> None:
         """Drop the particles where mask is False."""
         self.permute(np.flatnonzero(mask))

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fsi.build.case import Case, CaseBuilder
+from fsi.build.open_boundaries import thinnest_buffer_m
 from fsi.run.boundary_flow import ledger_row
 from fsi.run.scene import RunRecord, Verdict
 from fsi.validation.common import Recorder, ValidationCase, case_parameters
@@ -69,7 +70,7 @@ def channel_case(name: str, parameters, length_m: float, depth_m: float, velocit
     twice depth_m high (room for a rising level). The velocity and depths
     are as add_inlet and add_outlet take them."""
     dp = parameters.particle_spacing_m
-    buffer = math.ceil(parameters.support_radius_m / dp) * dp
+    buffer = thinnest_buffer_m(parameters)
     floor = parameters.wall_layers * dp
     builder = CaseBuilder(parameters)
     builder.add_fluid_block((0.0, 0.0, 0.0), (length_m, 0.0, depth_m))

@@ -232,13 +232,12 @@ class WaveAbsorption2D(ValidationCase):
         reflection, incident, reflected = self.reflection(damped_gauges)
         closed_reflection, closed_incident, _ = self.reflection(closed_gauges)
         metrics = {"reflection": reflection, "reflection_closed": closed_reflection,
-                   "paddle_reflection_active": self.paddle_reflection(active_gauges, damped_gauges),
+                   "paddle_reflection": self.paddle_reflection(active_gauges, damped_gauges),
                    "paddle_reflection_passive": self.paddle_reflection(closed_gauges, damped_gauges),
                    "incident_height_m": 2 * incident, "incident_height_closed_m": 2 * closed_incident,
                    "incident_height_error": abs(2 * incident - c.wave_height_m) / c.wave_height_m,
                    "window_s": list(self.window_s()), "paddle_window_s": list(self.paddle_window_s())}
-        metrics["paddle_reflection"] = metrics["paddle_reflection_active"]
-        metrics["paddle_reflection_ratio"] = metrics["paddle_reflection_active"] / metrics["paddle_reflection_passive"]
+        metrics["paddle_reflection_ratio"] = metrics["paddle_reflection"] / metrics["paddle_reflection_passive"]
         if plot_path is not None:
             self._plot(damped_gauges, closed_gauges, active_gauges, Path(plot_path))
         runs = (damped, closed, active)

@@ -230,3 +230,11 @@ def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO
                           "build it with wall_treatment='mdbc' instead of changing the scheme afterwards")
     mdbc_boundary_density(ParticleArrays.of(state), state.ghost_offset, GridArrays.of(cells), constants, dim,
                           SLIP_MODES[MdbcSlip(slip)])
+
+
+def extrapolate_from_fluid(state, cells, constants, dim: int, ghost_offset) -> None:
+    """Density and velocity of the buffer particles with a nonzero row of
+    ghost_offset ((N, 3) m), by the fit at their mirror points with v_k = v_g
+    (an open boundary's outlet, fsi.sph.open_boundary)."""
+    mdbc_boundary_density(ParticleArrays.of(state), ghost_offset, GridArrays.of(cells), constants, dim,
+                          EXTRAPOLATE_MODE)
