@@ -68,11 +68,6 @@ class HydrographInflow2D(ValidationCase):
         self.hydrograph = Hydrograph.from_csv(Path(str(files("fsi.validation").joinpath("data",
                                                                                         config.hydrograph_file))))
 
-    def in_dimension(self, dim: int) -> "HydrographInflow2D":
-        if dim != 2:
-            raise ValueError("hydrograph_inflow2d is a 2D case")
-        return self
-
     def default_dp(self) -> float:
         return self.hydrograph.depth(0.0) / self.config.particles_in_depth
 

@@ -98,11 +98,6 @@ class OpenChannel2D(ValidationCase):
         self.config = config
         self.scheme = {**self.SCHEME_DEFAULTS, **scheme}
 
-    def in_dimension(self, dim: int) -> "OpenChannel2D":
-        if dim != 2:
-            raise ValueError("open_channel2d is a 2D case")
-        return self
-
     def default_dp(self) -> float:
         return self.config.depth_m / self.config.particles_in_depth
 

@@ -64,11 +64,6 @@ class Poiseuille2D(ValidationCase):
         self.config = config
         self.scheme = {**self.SCHEME_DEFAULTS, **scheme}
 
-    def in_dimension(self, dim: int) -> "Poiseuille2D":
-        if dim != 2:
-            raise ValueError("poiseuille2d is a 2D case")
-        return self
-
     def default_dp(self) -> float:
         # 20 across: profile_error 0.010 (docs/validation.md); 10 across: 0.03
         return self.config.channel_width_m / 20

@@ -109,11 +109,6 @@ class WaveAbsorption2D(ValidationCase):
         self.config = config
         self.scheme = scheme
 
-    def in_dimension(self, dim: int) -> "WaveAbsorption2D":
-        if dim != 2:
-            raise ValueError("wave_absorption2d is a 2D case")
-        return self
-
     def default_dp(self) -> float:
         return self.config.depth_m / self.config.particles_in_depth
 
