@@ -125,15 +125,6 @@ class CarFlow:
         return {}
 
 
-def inflow_hydrograph(config: CarParkConfig) -> Hydrograph:
-    """The inlet's flood at lab scale: the CSV's, or the smooth rise."""
-    if config.hydrograph_file:
-        return Hydrograph.flood_into_dry(config.hydrograph_file, "car_park")
-    require_positive(config, "car_park", "inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s")
-    return Hydrograph.rising(config.inflow_depth_full_m / config.scale,
-                             config.inflow_velocity_full_m_s / math.sqrt(config.scale), config.inflow_rise_s)
-
-
 def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     require_positive(config, "car_park", "reservoir_length_m", "reservoir_height_m", "car_park_length_m", "scale",
                       "car_length_full_m", "car_height_full_m", "flotation_depth_full_m")
@@ -144,7 +135,7 @@ def build(config: CarParkConfig = CarParkConfig()) -> Scene:
     h0 = whole_spacings(config.reservoir_height_m, dp)
     reservoir_length = whole_spacings(config.reservoir_length_m, dp)
     floor_length = whole_spacings(config.car_park_length_m, dp)
-    flood = inflow_hydrograph(config) if config.inflow == "hydrograph" else None
+    flood = Hydrograph.scenario_flood(config, "car_park") if config.inflow == "hydrograph" else None
     if flood is not None:
         # the flood's own depth sets the walls and the sound speed (a dam break of that depth is the fastest it gets)
         h0 = whole_spacings(max(max(flood.depth_m), 2 * dp), dp)

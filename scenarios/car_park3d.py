@@ -82,14 +82,6 @@ class CarPark3DConfig:
     sample_interval_s: float = 0.01            # instruments [s]
 
 
-def _inflow(config: CarPark3DConfig) -> Hydrograph:
-    if config.hydrograph_file:
-        return Hydrograph.flood_into_dry(config.hydrograph_file, "car_park3d")
-    require_positive(config, "car_park3d", "inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s")
-    return Hydrograph.rising(config.inflow_depth_full_m / config.scale,
-                             config.inflow_velocity_full_m_s / math.sqrt(config.scale), config.inflow_rise_s)
-
-
 def car_of(config: CarPark3DConfig) -> CarSpecification:
     """The park's car: the Yaris with the config's mass, flotation depth, fill time and friction."""
     return replace(TOYOTA_YARIS, kerb_mass_kg=config.car_kerb_mass_kg,
@@ -132,7 +124,7 @@ def build(config: CarPark3DConfig = CarPark3DConfig()) -> Scene:
     dp = config.particle_spacing_m
     plan = layout(config)
     length, width = whole_spacings(plan["length_m"], dp), whole_spacings(plan["width_m"], dp)
-    flood = _inflow(config) if config.inflow == "hydrograph" else None
+    flood = Hydrograph.scenario_flood(config, "car_park3d") if config.inflow == "hydrograph" else None
     depth = max(flood.depth_m) if flood is not None else whole_spacings(config.reservoir_height_m, dp)
     car = car_of(config)
     wall_height = whole_spacings(max(2.0 * depth, car.height_m / config.scale), dp)
@@ -336,7 +328,7 @@ def car_table(record: RunRecord, config: CarPark3DConfig, contacts: CarContacts)
 
 
 SCENARIO = ScenarioEntry("car_park3d", "a flood enters a 3D car park (1:20) and floats, slides and turns two rows of "
-                         "cars into each other and the columns (seed Fig. 6)", CarPark3DConfig, build)
+                         "cars into each other and the columns (seed Fig. 6)", CarPark3DConfig, build, dims=(3,))
 
 if __name__ == "__main__":              # python scenarios/NAME.py [fsi run options]
     import sys

@@ -16,12 +16,12 @@ from fsi.system import Simulation
 DP = 0.02
 
 
-def dam_break_towards_a_box(asleep: bool, box_x_m: float = 0.9, column_m=(0.3, 0.3)):
+def dam_break_towards_a_box(asleep: bool, box_x_m: float = 0.9, column_m=(0.3, 0.3), held_until_s: float = 0.0):
     p = SPHParameters(dim=2, particle_spacing_m=DP, sound_speed_m_s=dam_break_sound_speed(column_m[1]))
     builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (column_m[0], 0, column_m[1]))
     builder.add_tank((0, 0, 0), (1.2, 0, 0.5))
     builder.add_body("box", box_prism(0.1, 0.1, (box_x_m, 0.0, 0.05 + 0.5 * DP)), density_kg_m3=800.0,
-                     asleep_until_wet=asleep)
+                     asleep_until_wet=asleep, held_until_s=held_until_s)
     return Simulation(builder.build("box in a dam break"))
 
 
@@ -63,6 +63,32 @@ def test_a_body_wet_from_the_start_runs_as_if_it_had_never_slept():
         runs.append((simulation.coupling.states[0], simulation.state.position.copy()))
     assert runs[0][0].position_m.tolist() == runs[1][0].position_m.tolist()
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
+def test_a_body_held_until_a_time_stays_put_in_the_water_then_moves():
+    """In the column from the start (wet at once), held to 0.05 s: not a
+    bit of motion before, free after; without the hold it moves at once."""
+    simulation = dam_break_towards_a_box(False, box_x_m=0.15, held_until_s=0.05)
+    start = simulation.coupling.specs[0].initial_state.position_m.copy()
+    while simulation.time_s < 0.045:
+        simulation.step()
+    assert not simulation.coupling.awake[0]
+    np.testing.assert_array_equal(simulation.coupling.states[0].position_m, start)
+    simulation.run(RunControl(end_time_s=0.15))
+    assert 0.05 <= simulation.coupling.woken_at_s[0] < 0.05 + 2 * simulation.last_dt
+    assert np.linalg.norm(simulation.coupling.states[0].position_m - start) > 1e-4
+    free = dam_break_towards_a_box(False, box_x_m=0.15)
+    assert free.coupling.awake[0]
+
+
+@pytest.mark.parametrize("hold, velocity, message", [(-1.0, 0.0, "held_until_s must be a time"),
+                                                     (math.nan, 0.0, "held_until_s must be a time"),
+                                                     (0.5, 1.0, "held until a time must start at rest")])
+def test_a_bad_hold_is_refused(hold, velocity, message):
+    mass = MassProperties(1.0, np.zeros(3), np.eye(3))
+    with pytest.raises(ConfigError, match=message):
+        RigidBodySpec("held", mass, BodyState(np.zeros(3), linear_velocity_m_s=(velocity, 0.0, 0.0)),
+                      held_until_s=hold)
 
 
 def test_a_body_asleep_until_wet_must_start_at_rest():

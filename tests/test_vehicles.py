@@ -264,3 +264,21 @@ def test_cars_that_overlap_a_car_or_a_column_or_stand_in_the_air_are_refused_at_
         parked([(0.1, 0.1)], column=((0.15, 0.08, 0.0), (0.17, 0.1, 0.05)))
     with pytest.raises(ConfigError, match="starts in the air"):
         parked([(0.1, 0.1)], ground_z=0.02)
+
+
+def test_car_flotation_reads_the_level_at_which_the_wheels_leave_the_floor():
+    """A record whose car lifts off once the level passes 0.6 m (full
+    scale) and then keeps a draft of 0.6 m: the flotation depth is 0.6 m,
+    not the level when the lift is large."""
+    from types import SimpleNamespace
+    from fsi.validation.car_flotation import CarFlotation, CarFlotationConfig
+    config = CarFlotationConfig()
+    t = np.linspace(0.0, config.end_time_s, 321)
+    level_full = 0.3 + 0.55 * np.minimum(t / config.rise_time_s, 1.0)
+    lift_full = np.maximum(level_full - 0.6, 0.0)
+    columns = {"time_s": t, "level_m": level_full / config.scale, "car_z_m": 0.02 + lift_full / config.scale,
+               "car_x_m": np.zeros_like(t), "car_y_m": np.zeros_like(t)}
+    verdict = CarFlotation(config).judge(SimpleNamespace(recorder=SimpleNamespace(column=columns.__getitem__)))
+    assert verdict.metrics["flotation_depth_full_m"] == pytest.approx(0.6 + config.lift_threshold_full_m, abs=0.005)
+    assert verdict.metrics["floating_draft_full_m"] == pytest.approx(0.6, abs=1e-6)
+    assert verdict.passed            # |0.605 - 0.58| / 0.58 = 0.043

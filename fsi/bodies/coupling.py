@@ -29,7 +29,8 @@ dry: the pair loop treats its particles as dry wall, it gets no wrench, and
 the backend holds it (set_held: no integration, no contact tests against the
 static geometry). It wakes, for good, once a fluid particle is in a cell next
 to one of its particles or an awake body's particles come within a kernel
-support of its bounding box.
+support of its bounding box. A body held until a time (RigidBodySpec.held_until_s)
+sleeps the same way until then.
 """
 from __future__ import annotations
 
@@ -180,8 +181,11 @@ class BodyCoupling:
         self._gravity = np.asarray(case.parameters.gravity_m_s2, dtype=float)
         self._indexed: tuple | None = None    # the rows_mark of the state the index below was built from
         self._members: dict[tuple[int, int], np.ndarray] = {}
-        #: (B,) bool: whether each body takes part (False while asleep until wet)
-        self.awake = np.array([not s.asleep_until_wet for s in self.specs], dtype=bool)
+        #: (B,) bool: the bodies that sleep until fluid reaches them; (B,) s: the time each is held to
+        self._waits_for_water = np.array([s.asleep_until_wet for s in self.specs], dtype=bool)
+        self._held_until_s = np.array([s.held_until_s for s in self.specs], dtype=float)
+        #: (B,) bool: whether each body takes part (False while asleep until wet or held)
+        self.awake = ~self._waits_for_water & (self._held_until_s <= 0)
         #: (B,) s, simulated time each body woke (0 for bodies awake from the start, NaN while asleep)
         self.woken_at_s = np.where(self.awake, 0.0, math.nan)
         self._hold_asleep()
@@ -275,8 +279,11 @@ class BodyCoupling:
         self.states = self._read_states()
 
     def wake_bodies(self, state: ParticleState, cells, support_m: float, time_s: float) -> list[int]:
-        """Wake the asleep bodies that fluid or an awake body has reached; returns their indices."""
-        if self.awake.all():
+        """Wake the asleep bodies whose hold (RigidBodySpec.held_until_s) is over
+        and, for those asleep until wet, that fluid or an awake body has
+        reached; returns their indices."""
+        due = ~self.awake & (time_s >= self._held_until_s)
+        if not due.any():
             return []
         near = np.zeros(self.body_count, dtype=bool)
         lower = np.full((self.body_count, 3), np.inf)
@@ -289,7 +296,7 @@ class BodyCoupling:
                 if np.all(lower[j] <= upper[i] + support_m) and np.all(lower[i] <= upper[j] + support_m):
                     near[i] = True
                     break
-        woken = np.flatnonzero(near & ~self.awake)
+        woken = np.flatnonzero(due & (near | ~self._waits_for_water))
         self.awake[woken] = True
         self.woken_at_s[woken] = time_s
         if len(woken):

@@ -12,6 +12,7 @@ metre of depth along y.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -156,6 +157,11 @@ class RigidBodySpec:
     #: fluid or an awake body comes within a kernel support of it (a parked car
     #: before the flood); it must start at rest where it can stand
     asleep_until_wet: bool = False
+    #: [s] held at its initial pose as above, the fluid flowing round it as round
+    #: a wall, until this simulated time (DualSPHysics's FtPause: a body let go
+    #: into a flow already set up); 0: free from the start. With
+    #: asleep_until_wet it wakes at the later of the two
+    held_until_s: float = 0.0
     #: water that enters the body (fsi.bodies.flooding.FloodedInterior; a car's
     #: cabin), its weight added to the fluid's wrench; None: a sealed body
     flooding: Any = None
@@ -175,6 +181,11 @@ class RigidBodySpec:
         if self.asleep_until_wet and (np.any(self.initial_state.linear_velocity_m_s != 0)
                                       or np.any(self.initial_state.angular_velocity_rad_s != 0)):
             raise ConfigError(f"body {self.name!r}: a body asleep until wet must start at rest")
+        if not (math.isfinite(self.held_until_s) and self.held_until_s >= 0):
+            raise ConfigError(f"body {self.name!r}: held_until_s must be a time >= 0 [s], got {self.held_until_s!r}")
+        if self.held_until_s > 0 and (np.any(self.initial_state.linear_velocity_m_s != 0)
+                                      or np.any(self.initial_state.angular_velocity_rad_s != 0)):
+            raise ConfigError(f"body {self.name!r}: a body held until a time must start at rest")
         if not (0 <= self.friction <= MAX_FRICTION) or not (0 <= self.restitution <= 1):
             raise ConfigError(f"body {self.name!r}: friction must be in [0, {MAX_FRICTION:g}] and restitution in "
                               f"[0, 1], got {self.friction!r} and {self.restitution!r}")

@@ -287,13 +287,14 @@ class CaseBuilder:
                  velocity_m_s=(0.0, 0.0, 0.0), angular_velocity_rad_s=(0.0, 0.0, 0.0),
                  dofs: DegreesOfFreedom | None = None, layers: int | None = None, filled: bool = False,
                  friction: float = 0.5, restitution: float = 0.0, asleep_until_wet: bool = False,
-                 mass: MassProperties | None = None, flooding=None, contact_by_particles: bool = True) -> int:
+                 mass: MassProperties | None = None, flooding=None, contact_by_particles: bool = True,
+                 held_until_s: float = 0.0) -> int:
         """A free rigid body moved by the fluid, from a closed trimesh mesh where
         it stands at t = 0: mass properties from trimesh for the given density
         or mass (per metre of depth in 2D), or `mass` as given (a car's from
         its specification: fsi.build.vehicles), boundary particles a kernel
         support deep (or `filled`). In 2D the body is kept in the x-z plane
-        whatever `dofs` says. asleep_until_wet, flooding,
+        whatever `dofs` says. asleep_until_wet, held_until_s, flooding,
         contact_by_particles: see RigidBodySpec. Returns the body index."""
         from fsi.build.geometry import mass_properties
         from fsi.build.solids import solid_particle_volume, solid_particles
@@ -314,7 +315,8 @@ class CaseBuilder:
         index = len(self._bodies)
         self._bodies.append(RigidBodySpec(
             name=name, mass=mass, dofs=dofs, geometry=mesh, friction=friction, restitution=restitution,
-            asleep_until_wet=asleep_until_wet, flooding=flooding, contact_by_particles=contact_by_particles,
+            asleep_until_wet=asleep_until_wet, held_until_s=held_until_s, flooding=flooding,
+            contact_by_particles=contact_by_particles,
             initial_state=BodyState(mass.centre_of_mass_m, linear_velocity_m_s=velocity_m_s,
                                     angular_velocity_rad_s=angular_velocity_rad_s)))
         self._solids.append((mesh, len(self._chunks)))

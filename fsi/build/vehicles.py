@@ -286,14 +286,15 @@ def placement_matrix(rear_x_m: float, centre_y_m: float, ground_z_m: float, yaw_
 
 def add_car(builder, name: str, car: CarSpecification = TOYOTA_YARIS, rear_x_m: float = 0.0,
             centre_y_m: float = 0.0, ground_z_m: float = 0.0, yaw_deg: float = 0.0, scale: float = 1.0,
-            mesh=None, asleep_until_wet: bool = False, restitution: float = 0.0) -> int:
+            mesh=None, asleep_until_wet: bool = False, restitution: float = 0.0, held_until_s: float = 0.0) -> int:
     """A car standing on the ground at z = ground_z_m (lab metres), its rear
     bumper's centre at (rear_x_m, centre_y_m), turned by yaw_deg about z, at
     lab scale 1:scale: particles filling its hull, the specification's mass
     properties, the flooding of its interior, tyre-floor friction, contact
     by the backend on its convex pieces. mesh: a user's closed hull at full
     scale in the car's frame (an STL or OBJ read with
-    fsi.build.geometry.load_mesh) instead of the parametric one. 3D only.
+    fsi.build.geometry.load_mesh) instead of the parametric one.
+    asleep_until_wet, held_until_s: see RigidBodySpec. 3D only.
     Returns the body index."""
     if builder.parameters.dim != 3:
         raise ConfigError("add_car builds a 3D car; a 2D run takes a car's side profile (scenarios/car_park.py)")
@@ -310,7 +311,8 @@ def add_car(builder, name: str, car: CarSpecification = TOYOTA_YARIS, rear_x_m: 
     interior = flooded_interior(car, mesh, placement, mass.centre_of_mass_m, scale,
                                 builder.parameters.support_radius_m + builder.dp)
     index = builder.add_body(name, placed, mass=mass, filled=True, friction=car.friction, restitution=restitution,
-                             asleep_until_wet=asleep_until_wet, flooding=interior, contact_by_particles=False)
+                             asleep_until_wet=asleep_until_wet, held_until_s=held_until_s, flooding=interior,
+                             contact_by_particles=False)
     builder.must_rest_on_floor(index)
     return index
 

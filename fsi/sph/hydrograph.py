@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from fsi.config import ConfigError
+from fsi.config import ConfigError, require_positive
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,18 @@ class Hydrograph:
             raise ConfigError(f"{who}: the hydrograph {path} needs a depth column h: the place starts dry, so "
                               "there is no water for the inlet to take its level from")
         return flood
+
+    @classmethod
+    def scenario_flood(cls, config, who: str) -> "Hydrograph":
+        """A flood scenario's inlet flood at lab scale 1:config.scale (Froude):
+        the CSV config.hydrograph_file (lab units) where one is given, else a
+        rise to config.inflow_depth_full_m at config.inflow_velocity_full_m_s
+        (full scale) over config.inflow_rise_s [s, lab]."""
+        if config.hydrograph_file:
+            return cls.flood_into_dry(config.hydrograph_file, who)
+        require_positive(config, who, "inflow_depth_full_m", "inflow_velocity_full_m_s", "inflow_rise_s", "scale")
+        return cls.rising(config.inflow_depth_full_m / config.scale,
+                          config.inflow_velocity_full_m_s / math.sqrt(config.scale), config.inflow_rise_s)
 
     @classmethod
     def rising(cls, depth_m: float, velocity_m_s: float, rise_s: float, samples: int = 21) -> "Hydrograph":

@@ -16,11 +16,13 @@ Measured, every sample: the water level on four lines in the corners of the
 floor, clear of the car (fsi.run.measurements.SurfaceGauges, their mean),
 and the car's centre of mass.
 
-flotation_depth_m: the car's draft once it floats, level - rise (rise: its
-lift off the floor), the median over the samples after its lift passes a
-quarter of the ground clearance and while the water still rises; a floating
-car rises with the level and keeps that draft. Full scale: x scale.
-flotation_depth_error = |flotation_depth_full - 0.58| / 0.58 (<= 0.10).
+flotation_depth_full_m: the level (full scale: x scale) when the car's
+wheels leave the floor, its lift first past lift_threshold_full_m while the
+water rises. flotation_depth_error = |flotation_depth_full - 0.58| / 0.58
+(<= 0.10). floating_draft_full_m (reported): level - lift, the median over
+the samples after its lift passes a quarter of the ground clearance while
+the water still rises; a car that keeps up with the water keeps the draft it
+floated at.
 
 References: 0.5796 m, UFD-stability's flotation limit state of the Yaris
 (Bayon, Valero & Franca 2023; a model's output, in
@@ -64,7 +66,10 @@ class CarFlotationConfig:
     end_time_s: float = 3.2                   # [s] lab
     inflow_ramp_s: float = 0.2                # the inlets' velocity rises from 0 over this [s]
     viscosity_alpha: float = 0.1
-    lift_fraction_of_clearance: float = 0.25  # lifted by this x its ground clearance: off the floor
+    #: [m] full scale: lifted this far, its wheels have left the floor: 1/30 of the ground clearance,
+    #: 70 times the 7e-5 m its centre moves while it stands on the floor (dp 3.75 mm)
+    lift_threshold_full_m: float = 0.005
+    lift_fraction_of_clearance: float = 0.25  # lifted by this x its ground clearance: floating (its draft)
 
 
 class CarFlotation(ValidationCase):
@@ -142,25 +147,28 @@ class CarFlotation(ValidationCase):
         t = recorder.column("time_s")
         level = recorder.column("level_m")
         rise = recorder.column("car_z_m") - recorder.column("car_z_m")[0]
-        lifted = rise > c.lift_fraction_of_clearance * c.car.ground_clearance_m / c.scale
         rising = t <= c.rise_time_s
-        floating = lifted & rising
+        off = (rise * c.scale > c.lift_threshold_full_m) & rising
+        depth = float(level[np.argmax(off)]) * c.scale if off.any() else float("nan")
+        floating = (rise > c.lift_fraction_of_clearance * c.car.ground_clearance_m / c.scale) & rising
         if floating.any():
             draft = float(np.median((level - rise)[floating])) * c.scale
-            lifted_at = float(t[np.argmax(lifted)])
-            level_at_lift = float(level[np.argmax(lifted)]) * c.scale
+            level_floating = float(level[np.argmax(floating)]) * c.scale
         else:
-            draft = lifted_at = level_at_lift = float("nan")
-        error = abs(draft - REFERENCE_FLOTATION_DEPTH_M) / REFERENCE_FLOTATION_DEPTH_M
+            draft = level_floating = float("nan")
+        error = abs(depth - REFERENCE_FLOTATION_DEPTH_M) / REFERENCE_FLOTATION_DEPTH_M
         drift = math.hypot(recorder.column("car_x_m")[-1] - recorder.column("car_x_m")[0],
                            recorder.column("car_y_m")[-1] - recorder.column("car_y_m")[0]) * c.scale
-        metrics = {"flotation_depth_error": error, "flotation_depth_full_m": draft,
-                   "lifted_at_s": lifted_at, "level_at_lift_full_m": level_at_lift,
+        metrics = {"flotation_depth_error": error, "flotation_depth_full_m": depth,
+                   "lifted_at_s": float(t[np.argmax(off)]) if off.any() else float("nan"),
+                   "floating_draft_full_m": draft, "level_floating_full_m": level_floating,
                    "highest_level_full_m": float(np.max(level)) * c.scale, "drift_full_m": drift,
                    "model_generic_flotation_depth_m": replace(c.car, flotation_depth_m=None).model_flotation_depth_m()}
         reference = {"flotation_depth_error": f"<= {TOLERANCE}",
                      "flotation_depth_full_m": f"{REFERENCE_FLOTATION_DEPTH_M} (UFD-stability, Yaris; full-scale "
                                                "tests: about 0.60)",
+                     "floating_draft_full_m": "reported: the draft once lifted a quarter of its clearance, 0.58 "
+                                              "for a car that keeps up with the water",
                      "model_generic_flotation_depth_m": "the effective-volume model with its generic fV2 = 0.5, "
                                                         "reported only"}
         return Verdict(metrics, reference, bool(error <= TOLERANCE))
@@ -178,9 +186,13 @@ class CarFlotation(ValidationCase):
         axis.plot(t, rise, label="car's lift off the floor")
         axis.plot(t, level - rise, label="draft (level - lift)")
         axis.axhline(REFERENCE_FLOTATION_DEPTH_M, color="k", ls="--", label="flotation depth 0.58 m (UFD-stability)")
+        off = (rise > c.lift_threshold_full_m) & (t <= c.rise_time_s)
+        if off.any():
+            axis.axvline(t[np.argmax(off)], color="0.5", lw=0.8,
+                         label=f"wheels off the floor (lift > {c.lift_threshold_full_m:g} m)")
         axis.set(xlabel="t [s], lab", ylabel="[m], full scale",
                  title=f"car flotation, 1:{c.scale:g}, dp = {case.parameters.particle_spacing_m * 1e3:.2f} mm")
-        axis.legend()
+        axis.legend(loc="upper left", fontsize=8)
         axis.grid(alpha=0.3)
         figure.tight_layout()
         figure.savefig(path, dpi=120)
