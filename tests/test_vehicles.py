@@ -282,3 +282,40 @@ def test_car_flotation_reads_the_level_at_which_the_wheels_leave_the_floor():
     assert verdict.metrics["flotation_depth_full_m"] == pytest.approx(0.6 + config.lift_threshold_full_m, abs=0.005)
     assert verdict.metrics["floating_draft_full_m"] == pytest.approx(0.6, abs=1e-6)
     assert verdict.passed            # |0.605 - 0.58| / 0.58 = 0.043
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_car_under_water_driven_into_a_column_stops_at_its_face(backend):
+    """1:20, water 0.4 m deep (full scale), a car moving at 0.3 m/s (lab)
+    towards a column 5 mm ahead of its nose: the backend's contact stops it
+    at the column's face (within 1 mm), no particle of the car gets into
+    the column, and it is not launched (its centre stays within 1 mm of
+    its height)."""
+    from fsi.sph.particles import ParticleKind
+    from fsi.system import Simulation
+    dp = 0.0075
+    length, width, depth = 0.4, 0.2, 0.4 / SCALE
+    builder = CaseBuilder(SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=10.0,
+                                        artificial_viscosity_alpha=0.1))
+    builder.add_fluid_block((0, 0, 0), (length, width, depth))
+    builder.add_tank((0, 0, 0), (length, width, depth + 0.03))
+    nose = 0.05 + TOYOTA_YARIS.length_m / SCALE
+    face = nose + 0.005
+    builder.add_boundary_block((face, 0.07, 0.0), (face + 0.04, 0.13, depth + 0.03), name="column")
+    add_car(builder, "car", rear_x_m=0.05, centre_y_m=0.1, scale=SCALE)
+    case = builder.build("car_into_column")
+    spec = case.bodies[0]
+    case.bodies[0] = replace(spec, initial_state=replace(spec.initial_state, linear_velocity_m_s=np.array([0.3, 0, 0])))
+    simulation = Simulation(case, adapter=backend)
+    start = simulation.coupling.states[0].position_m.copy()
+    reach = nose - start[0]                      # from the centre of mass to the nose
+    deepest, highest = -np.inf, 0.0
+    while simulation.time_s < 0.1:
+        simulation.step()
+        centre = simulation.coupling.states[0].position_m
+        deepest = max(deepest, centre[0] + reach - face)
+        highest = max(highest, abs(centre[2] - start[2]))
+    on_car = simulation.state.kind == ParticleKind.BODY_BOUNDARY
+    assert deepest > -1e-3                       # it got there
+    assert deepest < 1e-3 and simulation.state.position[on_car, 0].max() < face + 1e-3
+    assert highest < 1e-3
