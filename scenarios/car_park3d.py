@@ -52,7 +52,7 @@ WALLS = ("back wall", "left wall", "right wall")
 @dataclass(frozen=True)
 class CarPark3DConfig:
     particle_spacing_m: float = 0.005          # dp [m], lab scale: 1.5 dp under a car (0.15 m full scale)
-    end_time_s: float = 2.0                    # [s] lab time
+    end_time_s: float = 1.6                    # [s] lab time: about 34 min on 2 cores (both rows moved, a collision)
     scale: float = 20.0                        # full size / lab size [-]
     # the cars: the parametric Yaris (fsi.build.vehicles.TOYOTA_YARIS) with these of its figures
     car_kerb_mass_kg: float = 1050.0           # full scale
