@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -61,11 +62,17 @@ TOLERANCE = 0.25
 GRAVITY_M_S2 = 9.81
 
 
+@lru_cache(maxsize=1)
+def _yaris_sliding_limit() -> tuple[np.ndarray, np.ndarray]:
+    """(velocity [m/s], limit depth [m]) of the Yaris, full scale, the table read once."""
+    names, data = reference_table("ufd_stability_model_car_limit_states.csv")
+    return data[:, names.index("v_ms")], data[:, names.index("h_slide_Yaris_m")]
+
+
 def ufd_sliding_velocity_m_s(depth_full_m: float) -> float:
     """[m/s] full scale: UFD-stability's sliding limit of the Yaris at a
     depth [m] (full scale), interpolated in its table; NaN outside it."""
-    names, data = reference_table("ufd_stability_model_car_limit_states.csv")
-    velocity, depth = data[:, names.index("v_ms")], data[:, names.index("h_slide_Yaris_m")]
+    velocity, depth = _yaris_sliding_limit()
     order = np.argsort(depth)                     # the limit depth falls as the velocity rises
     if not depth.min() <= depth_full_m <= depth.max():
         return float("nan")
@@ -220,14 +227,18 @@ class CarSliding(ValidationCase):
 
         return Recorder(measure, interval_s=0.01)
 
+    def moved_full_m(self, recorder) -> np.ndarray:
+        """(T,) m, full scale: how far the car's centre has moved in the plane at each sample."""
+        return np.hypot(recorder.column("car_x_m") - recorder.column("car_x_m")[0],
+                        recorder.column("car_y_m") - recorder.column("car_y_m")[0]) * self.config.scale
+
     def onset(self, recorder) -> dict:
         """The sliding onset of one run, full scale: velocity, depth, time
         (NaN where the car never slid), and the fastest approach velocity
         it stood in before."""
         c = self.config
         t = recorder.column("time_s")
-        moved = np.hypot(recorder.column("car_x_m") - recorder.column("car_x_m")[0],
-                         recorder.column("car_y_m") - recorder.column("car_y_m")[0]) * c.scale
+        moved = self.moved_full_m(recorder)
         velocity = recorder.column("approach_velocity_m_s") * math.sqrt(c.scale)
         depth = recorder.column("approach_depth_m") * c.scale
         slid = np.flatnonzero(moved >= c.slid_full_m)
@@ -302,8 +313,7 @@ class CarSliding(ValidationCase):
             t = recorder.column("time_s")
             released = t >= c.hold_s
             velocity = recorder.column("approach_velocity_m_s")[released] * math.sqrt(c.scale)
-            moved = np.hypot(recorder.column("car_x_m") - recorder.column("car_x_m")[0],
-                             recorder.column("car_y_m") - recorder.column("car_y_m")[0])[released] * c.scale
+            moved = self.moved_full_m(recorder)[released]
             axis.plot(velocity, moved, color=colour, label=f"h = {depth_full:g} m")
             if math.isfinite(depth_full):
                 axis.axvline(ufd_sliding_velocity_m_s(depth_full), color=colour, ls="--", lw=0.8)
