@@ -52,8 +52,15 @@ def cmd_list(args) -> int:
         print(f"{name:<{width}}scenario    {dims}D  {entry.description}")
     for name in cases:
         case = get_case(name)
-        print(f"{name:<{width}}validation  {case.dim}D  {case.description}")
+        reported = (f"  [reported: the data's set-up is incomplete: {case.reported_only}]"
+                    if case.reported_only else "")
+        print(f"{name:<{width}}validation  {case.dim}D  {case.description}{reported}")
     return 0
+
+
+def _cases_with_parts() -> list[str]:
+    from fsi.validation import case_factories, get_case
+    return [name for name in case_factories() if get_case(name).parts]
 
 
 def _check_adapter(args) -> None:
@@ -69,8 +76,17 @@ def cmd_validate(args) -> int:
     if args.dp is not None and args.dp <= 0:
         raise ConfigError(f"--dp must be positive, got {args.dp}")
     _check_adapter(args)
+    options = {}
+    if args.parts:
+        if not case.parts:
+            raise ConfigError(f"{args.name} is not made of named runs; --part is for "
+                              f"{', '.join(n for n in _cases_with_parts())}")
+        unknown = [part for part in args.parts if part not in case.parts]
+        if unknown:
+            raise ConfigError(f"{args.name} has no part {unknown[0]!r}; its parts: {', '.join(case.parts)}")
+        options["parts"] = tuple(args.parts)
     result = case.run(dp=args.dp, end_time_s=args.t_end, progress=not args.json and sys.stderr.isatty(),
-                      plot_path=args.plot, adapter=args.adapter)
+                      plot_path=args.plot, adapter=args.adapter, **options)
     if args.json:
         print(result.to_json())
     else:
@@ -79,6 +95,8 @@ def cmd_validate(args) -> int:
         for key, value in result.metrics.items():
             print(f"  {key:<16} {value}   reference: {result.reference.get(key, '')}")
         print("  passed" if result.passed else "  NOT passed")
+        if case.reported_only:
+            print(f"  reported: the data's set-up is incomplete: {case.reported_only}")
     return 0 if result.passed or not args.strict else 1
 
 
@@ -336,6 +354,9 @@ def main(argv=None) -> int:
     validate.add_argument("--json", action="store_true", help="print one JSON object")
     validate.add_argument("--plot", type=Path, help="write a PNG of simulation against experiment")
     validate.add_argument("--strict", action="store_true", help="exit 1 when the case does not pass")
+    validate.add_argument("--part", action="append", dest="parts", metavar="PART",
+                          help="of a case made of several runs, run only this one (repeatable): "
+                               "floating_section_waves T1.158|T0.897|T0.634, floating_section_decay heave|roll")
     validate.set_defaults(handler=cmd_validate)
 
     run = commands.add_parser("run", help="run a scenario, a validation case or a scene file of your own, and "

@@ -90,7 +90,7 @@ def build(config: BreakwaterConfig = BreakwaterConfig()) -> Scene:
     builder.add_fluid_block((0, 0, 0), (end_x, 0, d))
     # the absorber reads two spacings in front of the face (as in wave_absorption2d)
     motion = AbsorbingPiston(paddle_motion, gauge_offset_m=2 * dp) if config.absorbing_paddle else paddle_motion
-    builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle")
+    builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle", wet_faces=("+x",))
     core = polygon_prism([(toe, 0.0), (end_x, 0.0), (end_x, config.crest_height_m),
                           (crest_start, config.crest_height_m)])
     builder.add_structure(core, name="core")

@@ -53,7 +53,7 @@ def build(config: HarbourConfig = HarbourConfig()) -> Scene:
     builder.add_fluid_block((0, 0, 0), (wall_x, 0, d))
     paddle = GoringSolitaryWave(wave, d, reference_point_m=(0.0, 0.0, 0.0))
     builder.add_boundary_block((paddle_back, 0, 0), (0, 0, whole_spacings(2 * (d + wave), dp)), motion=paddle,
-                               name="paddle")
+                               name="paddle", wet_faces=("+x",))
     builder.add_boundary_block((wall_x, 0, 0), (end_x, 0, crest), name="seawall")
     case = builder.build("harbour")
     top = crest + 3 * (d + wave)

@@ -60,7 +60,8 @@ def build(config: OffshorePlatformConfig = OffshorePlatformConfig()) -> Scene:
     paddle = GoringSolitaryWave(wave, d)
     builder.add_tank((-(layers + 1) * dp, -half, 0), (length, half, top))
     builder.add_fluid_block((0, -half, 0), (length, half, whole_spacings(d, dp)))
-    builder.add_boundary_block((-layers * dp, -half, 0), (0, half, top), motion=paddle, name="paddle")
+    builder.add_boundary_block((-layers * dp, -half, 0), (0, half, top), motion=paddle, name="paddle",
+                               wet_faces=("+x",))
     deck_bottom = d + config.deck_clearance_m
     deck_top = deck_bottom + config.deck_thickness_m
     for x in (config.platform_x_m, config.platform_x_m + config.leg_spacing_m):

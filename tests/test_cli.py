@@ -70,6 +70,14 @@ def test_list_names_every_case(capsys):
         assert name in out
 
 
+def test_list_marks_the_cases_whose_data_cannot_judge_and_only_those(capsys):
+    assert main(["list"]) == 0
+    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line.strip()}
+    marked = {name for name, line in lines.items() if "[reported: the data's set-up is incomplete:" in line}
+    assert marked == {"buoyant_block_rising", "block_sinking", "cylinder_entry"}
+    assert "1000 kg/m^3" in lines["cylinder_entry"] and "energy bound" in lines["buoyant_block_rising"]
+
+
 def test_unwritable_output_is_a_clear_error(capsys, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
@@ -92,3 +100,15 @@ def test_a_body_case_runs_on_either_backend(capsys, tmp_path, adapter):
     with open_run(tmp_path / "floating_box2d.h5") as f:
         box_z = f["series"]["floating_box2d"]["box_z_m"][:]
     assert box_z[-1] < box_z[0]            # released above its equilibrium draft... it sinks in
+
+
+def test_a_part_of_a_case_of_several_runs_runs_alone_and_a_wrong_part_is_refused(capsys):
+    assert main(["validate", "floating_section_decay", "--part", "roll", "--dp", "0.05", "--t-end", "0.02",
+                 "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result["notes"]) == {"roll"} and "roll_period_error" in result["metrics"]
+    assert "heave_period_error" not in result["metrics"]
+    assert main(["validate", "floating_section_waves", "--part", "T9.9"]) == 2
+    assert "has no part 'T9.9'; its parts: T1.158, T0.897, T0.634" in capsys.readouterr().err
+    assert main(["validate", "dambreak2d", "--part", "heave"]) == 2
+    assert "dambreak2d is not made of named runs; --part is for floating_section_decay" in capsys.readouterr().err

@@ -108,7 +108,7 @@ def test_submerged_fixed_3d_body_feels_buoyancy_rho_g_v(size, centre):
     builder.add_body("held", box_mesh(size, centre), density_kg_m3=2000.0, dofs=LOCKED)
     simulation = Simulation(builder.build("held3d"))
     lift = []
-    while simulation.time_s < 0.3:
+    while simulation.time_s < 0.2:          # measured 0.993 and 1.005 (0.995 and 1.006 to 0.3 s)
         simulation.step()
         if simulation.time_s > 0.1:
             lift.append(simulation.coupling.last_forces[0, 2])

@@ -196,3 +196,40 @@ def test_free_slip_walls_take_the_ringing_out_of_the_first_wall_impact():
     metrics = {slip: Lobovsky2D(mdbc_slip=slip).run(dp=0.01).metrics for slip in ("free_slip", "zero")}
     assert all(2.4 < m["peak_time"] < 2.8 for m in metrics.values())     # both reached the wall in time
     assert metrics["free_slip"]["peak_pressure"] < 0.6 * metrics["zero"]["peak_pressure"]
+
+
+def _paddle_holding_deep_water(wet_faces):
+    """A 3-layer paddle block at x < 0 holding 1 m of water on its +x side, air behind it."""
+    dp = 0.02
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=32.0, wall_treatment="mdbc")
+    builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, 1.0))
+    builder.add_tank((-0.2, 0, 0), (0.3, 0, 1.2))
+    builder.add_boundary_block((-3 * dp, 0, 0), (0, 0, 1.2), wet_faces=wet_faces)
+    return Simulation(builder.build("paddle"))
+
+
+def test_a_thin_block_wet_on_one_side_holds_the_water_when_its_wet_face_is_named():
+    """Each ghost node mirrors through the nearest face: without wet_faces the
+    paddle's back layers mirror into the air behind it, carry no pressure and
+    the water gets in (measured: a particle past the face at 0.22 s, near the
+    floor); with wet_faces=("+x",) every layer mirrors into the water and
+    none gets in."""
+    def first_leak(simulation, until_s=0.3):
+        while simulation.time_s < until_s:
+            simulation.step()
+            if np.any(simulation.state.position[simulation.state.fluid, 0] < -0.005):
+                return simulation.time_s
+        return None
+    named = _paddle_holding_deep_water(("+x",))
+    paddle = named.state.kind == ParticleKind.FIXED_BOUNDARY
+    x, z = named.state.position[:, 0], named.state.position[:, 2]
+    in_block = paddle & (x < 0) & (x > -0.06) & (z > 0.05)           # the paddle, not the floor under it
+    assert np.all(named.state.ghost_offset[in_block, 0] > 0)          # every layer mirrors towards +x
+    assert first_leak(named) is None
+    assert first_leak(_paddle_holding_deep_water(None)) is not None
+
+
+def test_a_wet_face_that_is_not_a_face_is_refused():
+    builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0, wall_treatment="mdbc"))
+    with pytest.raises(ConfigError, match="wet_faces names faces of the block among"):
+        builder.add_boundary_block((0, 0, 0), (0.06, 0, 0.5), wet_faces=("+y",))

@@ -209,6 +209,21 @@ def test_a_non_reflecting_outlet_with_a_depth_too_is_refused():
         builder().add_outlet((0.4, 0, 0), (0.46, 0, 0.2), "+x", non_reflecting=(0.3, 0.0))
 
 
+def test_three_gauges_separate_the_waves_by_least_squares_where_one_pair_is_singular():
+    """Mansard & Funke: three gauges, the first two a half wavelength apart
+    (where two gauges alone cannot tell the waves apart), with noise."""
+    from fsi.run.wave_separation import incident_and_reflected_array
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.0, 4.0, 400)
+    omega, k = 2 * math.pi, 5.0
+    x = np.array([1.0, 1.0 + math.pi / k, 1.0 + 1.3 * math.pi / k])
+    eta = np.array([0.02 * np.cos(omega * t - k * xj + 0.4) + 0.01 * np.cos(omega * t + k * xj - 0.2)
+                    + 2e-4 * rng.standard_normal(len(t)) for xj in x])
+    incident, reflected = incident_and_reflected_array(t, eta, omega, k, x)
+    assert abs(incident) == pytest.approx(0.02, rel=0.01) and abs(reflected) == pytest.approx(0.01, rel=0.02)
+    assert math.atan2(incident.imag, incident.real) == pytest.approx(0.4, abs=0.01)
+
+
 def test_two_gauges_separate_an_incident_from_a_reflected_wave():
     from fsi.run.wave_separation import reflection_two_gauges
     t = np.linspace(0.0, 4.0, 400)

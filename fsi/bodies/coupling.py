@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit
 
 from fsi.bodies.flooding import flooding_wrench, next_inside_level
+from fsi.bodies.restraint import carried_mass_scale, rig_force
 from fsi.bodies.types import BodyState, RigidBodyAdapter, Wrench, require_protocol
 from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.bodies.rotation import to_matrix
@@ -171,6 +172,10 @@ class BodyCoupling:
         self.last_contact_torques = np.zeros((len(self.specs), 3))
         #: (B, 3) N, world: the weight of the water inside each flooding body (fsi.bodies.flooding)
         self.last_flooding_forces = np.zeros((len(self.specs), 3))
+        #: (B, 3) N, world: each body's rig force (fsi.bodies.restraint: springs and dampers), 0 without a rig
+        self.last_rig_forces = np.zeros((len(self.specs), 3))
+        #: the indices of the bodies on a rig (their springs hold the centre of mass's start position)
+        self.rigged = [i for i, s in enumerate(self.specs) if s.rig is not None]
         #: (B,) m, the water level inside each flooding body above its ground plane (0 for the others)
         self.inside_level_m = np.zeros(len(self.specs))
         #: (B,) bool: the bodies whose particles meet walls and other bodies (RigidBodySpec.contact_by_particles)
@@ -225,6 +230,7 @@ class BodyCoupling:
         return {"last_forces": self.last_forces, "last_torques": self.last_torques,
                 "last_contact_forces": self.last_contact_forces, "last_contact_torques": self.last_contact_torques,
                 "last_flooding_forces": self.last_flooding_forces, "inside_level_m": self.inside_level_m,
+                "last_rig_forces": self.last_rig_forces,
                 "awake": self.awake, "woken_at_s": self.woken_at_s,
                 "placed_keys": np.array([f"{kind}:{index}" for kind, index in keys], dtype="S"),
                 "placed_orientation_wxyz": np.array([self._orientation[k] for k in keys]).reshape(-1, 4)}
@@ -232,8 +238,8 @@ class BodyCoupling:
     def load_state(self, arrays: dict[str, np.ndarray]) -> None:
         for name in ("last_forces", "last_torques", "last_contact_forces", "last_contact_torques"):
             setattr(self, name, np.array(arrays[name]))
-        for name in ("last_flooding_forces", "inside_level_m"):
-            if name in arrays:                     # checkpoints from before flooding bodies have neither
+        for name in ("last_flooding_forces", "inside_level_m", "last_rig_forces"):
+            if name in arrays:                     # checkpoints from before flooding bodies and rigs have none
                 setattr(self, name, np.array(arrays[name]))
         if "awake" in arrays:
             self.awake = np.array(arrays["awake"], dtype=bool)
@@ -252,8 +258,10 @@ class BodyCoupling:
         fsi.sph.rates.Rates, about the centres of the states at the step's
         start) and the weight of the water inside flooding bodies (their
         outside level [m above the ground plane] by body index in
-        outside_levels_m) applied to the awake bodies, the backend stepped
-        over dt, and every body's state read back into `states`."""
+        outside_levels_m) and each rig's springs and dampers (fsi.bodies.restraint,
+        its carried mass by scaling those axes' force) applied to the awake
+        bodies, the backend stepped over dt, and every body's state read back
+        into `states`."""
         if not self.body_count:
             return
         if self.awake.any():
@@ -271,10 +279,17 @@ class BodyCoupling:
             self.last_flooding_forces[i], flooding_torques[i] = flooding_wrench(
                 interior, self.inside_level_m[i], to_matrix(self.states[i].orientation_wxyz), self._water_density,
                 self._gravity)
+        for i in self.rigged:
+            if self.awake[i]:
+                self.last_rig_forces[i] = rig_force(self.specs[i].rig, self.states[i].position_m,
+                                                    self.states[i].linear_velocity_m_s, self._centre_at_start[i])
         for i in np.flatnonzero(self.awake):
+            force = (self.last_forces[i] + self.last_contact_forces[i] + self.last_flooding_forces[i]
+                     + self.last_rig_forces[i])
+            if self.specs[i].rig is not None:
+                force = force * carried_mass_scale(self.specs[i].rig, self.specs[i].mass.mass_kg)
             self.adapter.apply_wrench(int(i), Wrench(
-                self.last_forces[i] + self.last_contact_forces[i] + self.last_flooding_forces[i],
-                self.last_torques[i] + self.last_contact_torques[i] + flooding_torques[i]))
+                force, self.last_torques[i] + self.last_contact_torques[i] + flooding_torques[i]))
         self.adapter.step(dt)
         self.states = self._read_states()
 

@@ -173,6 +173,9 @@ class RigidBodySpec:
     #: friction, ever acts); its particles then take only the walls' pressure
     #: (the water's, carried by the wall particles under a thin gap)
     contact_by_particles: bool = True
+    #: springs, dampers and carried mass on the centre of mass (fsi.bodies.restraint.BodyRig:
+    #: a flume model's rig); None: a free body
+    rig: Any = None
 
     def __post_init__(self):
         if not np.allclose(self.initial_state.position_m, self.mass.centre_of_mass_m):
@@ -189,6 +192,11 @@ class RigidBodySpec:
         if not (0 <= self.friction <= MAX_FRICTION) or not (0 <= self.restitution <= 1):
             raise ConfigError(f"body {self.name!r}: friction must be in [0, {MAX_FRICTION:g}] and restitution in "
                               f"[0, 1], got {self.friction!r} and {self.restitution!r}")
+        if self.rig is not None:
+            from fsi.bodies.restraint import BodyRig
+            if not isinstance(self.rig, BodyRig):
+                raise ConfigError(f"body {self.name!r}: rig must be a fsi.bodies.restraint.BodyRig, "
+                                  f"got {type(self.rig).__name__}")
         if not self.contact_by_particles and self.geometry is None:
             raise ConfigError(f"body {self.name!r}: contact by the backend alone needs its geometry")
 

@@ -37,6 +37,7 @@ class _Chunk(NamedTuple):
     ghost: np.ndarray | None = None        # (M, 3) mDBC ghost offsets [m]; fluid has none
     volume: float | np.ndarray | None = None   # [m^dim] each particle stands for; None: dp^dim
     box: tuple | None = None               # (lower, upper) [m] of a boundary block, whose ghosts mirror through its faces
+    faces: tuple | None = None             # the block's faces its ghosts mirror through ("+x", ...); None: all
 
 
 @dataclass
@@ -184,11 +185,19 @@ class CaseBuilder:
             self._structure_chunks.setdefault(name, []).append(len(self._chunks) - 1)
 
     def add_boundary_block(self, lower, upper, motion: PrescribedMotion | None = None,
-                           name: str | None = None) -> int:
+                           name: str | None = None, wet_faces: tuple[str, ...] | None = None) -> int:
         """A solid block of boundary particles; with a motion law it moves
         (a gate, a paddle). A named block's load can be measured
-        (fsi.run.measurements.StructureLoad). Returns its group index."""
+        (fsi.run.measurements.StructureLoad). wet_faces (mDBC): the faces the
+        water meets, as "+x", "-x", "+z", "-z" (and "+y", "-y" in 3D); each
+        particle's ghost node mirrors through the nearest of them. None: all
+        faces, right for a block in the water; a thin paddle or wall with
+        water on one side needs its wet face named, or the layers nearer its
+        dry face mirror into the air, get no pressure, and let the water in
+        (measured: a 3-layer flap in 1 m of water leaked in 0.13 s). Returns
+        its group index."""
         lower, upper = self._box(lower, upper)
+        faces = _face_names(wet_faces, self.parameters.dim)
         upper = filled_box(lower, upper, self.dp, self.parameters.dim)     # its ghost nodes mirror through the filled faces
         group = len(self._motions) if motion is not None else NO_GROUP
         kind = ParticleKind.MOVING_BOUNDARY if motion is not None else ParticleKind.FIXED_BOUNDARY
@@ -196,8 +205,8 @@ class CaseBuilder:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append(_Chunk(points, kind, group,
-                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim),
-                                   box=(lower, upper)))
+                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim, faces=faces),
+                                   box=(lower, upper), faces=faces))
         self._name_structure(name)
         if motion is None:        # a fixed floor or wall is contact geometry too (a backend's statics do not move)
             self._wall_slabs.append((name or f"block {len(self._wall_slabs)}", lower.copy(), upper.copy()))
@@ -288,14 +297,15 @@ class CaseBuilder:
                  dofs: DegreesOfFreedom | None = None, layers: int | None = None, filled: bool = False,
                  friction: float = 0.5, restitution: float = 0.0, asleep_until_wet: bool = False,
                  mass: MassProperties | None = None, flooding=None, contact_by_particles: bool = True,
-                 held_until_s: float = 0.0) -> int:
+                 held_until_s: float = 0.0, rig=None) -> int:
         """A free rigid body moved by the fluid, from a closed trimesh mesh where
         it stands at t = 0: mass properties from trimesh for the given density
         or mass (per metre of depth in 2D), or `mass` as given (a car's from
         its specification: fsi.build.vehicles), boundary particles a kernel
         support deep (or `filled`). In 2D the body is kept in the x-z plane
         whatever `dofs` says. asleep_until_wet, held_until_s, flooding,
-        contact_by_particles: see RigidBodySpec. Returns the body index."""
+        contact_by_particles, rig (fsi.bodies.restraint.BodyRig): see
+        RigidBodySpec. Returns the body index."""
         from fsi.build.geometry import mass_properties
         from fsi.build.solids import solid_particle_volume, solid_particles
         dim = self.parameters.dim
@@ -306,6 +316,8 @@ class CaseBuilder:
         elif density_kg_m3 is not None or mass_kg is not None:
             raise ConfigError(f"body {name!r}: give its mass properties or a density or a mass, not both")
         dofs = dofs or DegreesOfFreedom()
+        if rig is not None and hasattr(rig, "check_against_gravity"):
+            rig.check_against_gravity(self.parameters.gravity_m_s2, f"body {name!r}")
         if dim == 2:
             dofs = dofs.restricted_to_plane()
             velocity_m_s = (velocity_m_s[0], 0.0, velocity_m_s[2])
@@ -316,7 +328,7 @@ class CaseBuilder:
         self._bodies.append(RigidBodySpec(
             name=name, mass=mass, dofs=dofs, geometry=mesh, friction=friction, restitution=restitution,
             asleep_until_wet=asleep_until_wet, held_until_s=held_until_s, flooding=flooding,
-            contact_by_particles=contact_by_particles,
+            contact_by_particles=contact_by_particles, rig=rig,
             initial_state=BodyState(mass.centre_of_mass_m, linear_velocity_m_s=velocity_m_s,
                                     angular_velocity_rad_s=angular_velocity_rad_s)))
         self._solids.append((mesh, len(self._chunks)))
@@ -428,7 +440,8 @@ class CaseBuilder:
             return
         for i, chunk in enumerate(self._chunks):
             if chunk.box is not None:
-                ghost = _ghost_offsets_inside_box(chunk.points, *chunk.box, self.parameters.dim, skip=periodic)
+                ghost = _ghost_offsets_inside_box(chunk.points, *chunk.box, self.parameters.dim, skip=periodic,
+                                                  faces=chunk.faces)
                 self._chunks[i] = chunk._replace(ghost=ghost)
 
     def _fill_open_boundaries(self) -> None:
@@ -457,7 +470,7 @@ class CaseBuilder:
         structures = {name: np.concatenate([np.arange(starts[i], starts[i + 1]) for i in chunks])
                       for name, chunks in self._structure_chunks.items()}
         mdbc = p.wall_treatment == WallTreatment.MDBC
-        for i, (points, kind, group, ghost, volume, _) in enumerate(self._chunks):
+        for i, (points, kind, group, ghost, volume, _, _) in enumerate(self._chunks):
             volume = water_shares.get(i, volume)
             masses.append(np.full(len(points), p.particle_mass_kg) if volume is None
                           else np.broadcast_to(p.reference_density_kg_m3 * volume, (len(points),)))
@@ -488,14 +501,31 @@ class CaseBuilder:
                     open_boundaries=list(self._open_boundaries))
 
 
-def _ghost_offsets_inside_box(points, lower, upper, dim, skip=()) -> np.ndarray:
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _face_names(wet_faces, dim: int) -> tuple | None:
+    """("+x", ...) checked, as ((axis, side), ...) with side -1 (lower) or +1 (upper)."""
+    if wet_faces is None:
+        return None
+    allowed = ("+x", "-x", "+z", "-z") if dim == 2 else ("+x", "-x", "+y", "-y", "+z", "-z")
+    names = (wet_faces,) if isinstance(wet_faces, str) else tuple(wet_faces)
+    wrong = [name for name in names if name not in allowed]
+    if wrong or not names:
+        raise ConfigError(f"wet_faces names faces of the block among {', '.join(allowed)}; got {wet_faces!r}")
+    return tuple((_AXES[name[1]], 1 if name[0] == "+" else -1) for name in names)
+
+
+def _ghost_offsets_inside_box(points, lower, upper, dim, skip=(), faces=None) -> np.ndarray:
     """Mirror each particle of a solid block through its nearest face (of
-    those across the axes not in `skip`)."""
+    `faces`, ((axis, side), ...), or all, across the axes not in `skip`)."""
     axes = [d for d in ([0, 2] if dim == 2 else [0, 1, 2]) if d not in skip]
     offsets = np.zeros_like(points)
     best = np.full(len(points), np.inf)
     for d in axes:
-        for face in (lower[d], upper[d]):
+        for side, face in ((-1, lower[d]), (1, upper[d])):
+            if faces is not None and (d, side) not in faces:
+                continue
             distance = np.abs(points[:, d] - face)
             closer = distance < best
             best = np.where(closer, distance, best)

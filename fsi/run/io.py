@@ -20,7 +20,9 @@ Layout of RUN.h5
       body -> world, linear_velocity_m_s (T,B,3), angular_velocity_rad_s (T,B,3),
       fluid_force_n (T,B,3), fluid_torque_nm (T,B,3) about the centre of mass,
       contact_force_n (T,B,3), contact_torque_nm (T,B,3) (the DBC contact part
-      from walls and other bodies); world frame, per metre of depth in 2D
+      from walls and other bodies), rig_force_n (T,B,3) (springs and dampers,
+      fsi.bodies.restraint; only where a body has a rig); world frame, per
+      metre of depth in 2D
   /series/NAME      one group per instrument (fsi.run.measurements): time_s (T,) and
                     one dataset per quantity, time along the first axis
 

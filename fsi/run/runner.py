@@ -83,14 +83,17 @@ def _body_row(simulation: Simulation) -> dict:
     coupling read and applied in it (read once a step: fsi.bodies.coupling)."""
     coupling = simulation.coupling
     states = coupling.states
-    return {"time_s": simulation.time_s,
-            "position_m": np.array([b.position_m for b in states]),
-            "orientation_wxyz": np.array([b.orientation_wxyz for b in states]),
-            "linear_velocity_m_s": np.array([b.linear_velocity_m_s for b in states]),
-            "angular_velocity_rad_s": np.array([b.angular_velocity_rad_s for b in states]),
-            "fluid_force_n": coupling.last_forces.copy(), "fluid_torque_nm": coupling.last_torques.copy(),
-            "contact_force_n": coupling.last_contact_forces.copy(),
-            "contact_torque_nm": coupling.last_contact_torques.copy()}
+    row = {"time_s": simulation.time_s,
+           "position_m": np.array([b.position_m for b in states]),
+           "orientation_wxyz": np.array([b.orientation_wxyz for b in states]),
+           "linear_velocity_m_s": np.array([b.linear_velocity_m_s for b in states]),
+           "angular_velocity_rad_s": np.array([b.angular_velocity_rad_s for b in states]),
+           "fluid_force_n": coupling.last_forces.copy(), "fluid_torque_nm": coupling.last_torques.copy(),
+           "contact_force_n": coupling.last_contact_forces.copy(),
+           "contact_torque_nm": coupling.last_contact_torques.copy()}
+    if coupling.rigged:
+        row["rig_force_n"] = coupling.last_rig_forces.copy()
+    return row
 
 
 @dataclass

@@ -3,7 +3,10 @@
 experiments", Proc. 15th ICCE, 828-845): the reflection of a structure, a
 damping zone or a paddle, from the elevation series of two gauges a known
 distance apart (best a quarter wavelength: the method is singular where
-k dx is a multiple of pi)."""
+k dx is a multiple of pi). From three or more gauges (a flume's reflection
+array), the same equations solved by least squares (Mansard & Funke 1980,
+"The measurement of incident and reflected spectra using a least squares
+method", Proc. 17th ICCE, 154-172), which is not singular where one pair is."""
 from __future__ import annotations
 
 import numpy as np
@@ -30,3 +33,19 @@ def reflection_two_gauges(t, elevation_1, elevation_2, omega, k, x_1, x_2) -> tu
     """(reflection, |a_I|, |a_R|) by incident_and_reflected."""
     incident, reflected = incident_and_reflected(t, elevation_1, elevation_2, omega, k, x_1, x_2)
     return float(abs(reflected) / abs(incident)), float(abs(incident)), float(abs(reflected))
+
+
+def incident_and_reflected_array(t: np.ndarray, elevations: np.ndarray, omega: float, k: float,
+                                 x: np.ndarray) -> tuple[complex, complex]:
+    """(a_I, a_R) at x = 0 as incident_and_reflected, from G >= 2 gauges at
+    x (G,) [m] with elevations (G, T) [m], by least squares over the gauges
+    (Mansard & Funke 1980)."""
+    x = np.asarray(x, dtype=float)
+    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
+    amplitudes = []
+    for series in np.asarray(elevations, dtype=float):
+        (a, b, _), *_ = np.linalg.lstsq(basis, series, rcond=None)
+        amplitudes.append(a - 1j * b)
+    system = np.stack([np.exp(-1j * k * x), np.exp(1j * k * x)], axis=1)
+    (incident, reflected), *_ = np.linalg.lstsq(system, np.array(amplitudes), rcond=None)
+    return complex(incident), complex(reflected)

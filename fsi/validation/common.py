@@ -50,6 +50,15 @@ class ValidationCase:
     #: _error, which fsi advise targets); a comparison of runs with each
     #: other has none
     has_error_metrics = True
+    #: why its data cannot judge the solver, where its set-up is incomplete or
+    #: second-hand (one line): the case keeps its metrics and `passed`, and
+    #: `fsi list`, the README and docs/validation.md mark it "reported: the
+    #: data's set-up is incomplete" so that no reader takes it for acceptance;
+    #: empty for a case that is an acceptance test
+    reported_only = ""
+    #: the names of the runs a case is made of, where `run(parts=...)` (fsi
+    #: validate --part) can run some of them; empty for a case of one run
+    parts: tuple[str, ...] = ()
 
     def in_dimension(self, dim: int) -> "ValidationCase":
         raise NotImplementedError
@@ -126,3 +135,46 @@ def swing_period(turns: list[tuple[float, float, int]]) -> float:
     (nan with fewer than three turns)."""
     spacings = [later[0] - earlier[0] for earlier, later in zip(turns, turns[2:])]
     return float(np.mean(spacings)) if spacings else float("nan")
+
+
+class PartRun(ValidationCase):
+    """One run of a case that is several (a density, a release, a wave
+    period), run with the common loop: the parent gives how to build it,
+    its end time, its recorder and its judge; the recorder of the last run
+    stays as `last_recorder` for the parent's combined judge and plot."""
+
+    def __init__(self, name: str, dim: int, build, end_time_s: float, make_recorder, judge):
+        self.name = name
+        self.dim = dim
+        self._build = build
+        self._end_time_s = end_time_s
+        self._make_recorder = make_recorder
+        self._judge = judge
+        self.last_recorder = None
+
+    def build(self, dp: float) -> Case:
+        return self._build(dp)
+
+    def end_time_s(self) -> float:
+        return self._end_time_s
+
+    def recorder(self, case: Case) -> Recorder:
+        self.last_recorder = self._make_recorder(case)
+        return self.last_recorder
+
+    def judge(self, record: RunRecord) -> Verdict:
+        return self._judge(record)
+
+
+def combined_result(name: str, results: list[RunResult], dp: float, dim: int, metrics: dict, reference: dict,
+                    passed: bool, notes: dict | None = None) -> RunResult:
+    """One RunResult for a case made of several runs: counts summed, the
+    largest run's particles and the longest simulated time; passed only
+    where every run completed too."""
+    status = "; ".join(sorted({r.status for r in results}))
+    return RunResult(
+        name=name, status=status, particles=max(r.particles for r in results), steps=sum(r.steps for r in results),
+        sim_time_s=max(r.sim_time_s for r in results), wall_s=sum(r.wall_s for r in results), dp=dp, dim=dim,
+        removed_fluid=sum(r.removed_fluid for r in results), excluded_fluid=sum(r.excluded_fluid for r in results),
+        leaked_fluid=sum(r.leaked_fluid for r in results), metrics=metrics, reference=reference,
+        passed=bool(passed) and all(r.status == "completed" for r in results), notes=notes or {})

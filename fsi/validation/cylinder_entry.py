@@ -23,7 +23,7 @@ from fsi.build.geometry import cylinder_prism
 from fsi.system import RunSummary
 from fsi.run.scene import RunRecord, Verdict
 from fsi.run.runner import RunResult
-from fsi.validation.common import Recorder, ValidationCase, case_parameters, reference_table
+from fsi.validation.common import PartRun, Recorder, ValidationCase, case_parameters, reference_table
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,8 @@ class CylinderEntry(ValidationCase):
     description = "Greenhow & Lin (1983) free 2D cylinder entering water, densities 500 and 1000 kg/m^3"
     not_one_run = ("cylinder_entry is two runs, one per body density (500 and 1000 kg/m^3), each judged "
                    "against its own experiment, not one run: fsi validate cylinder_entry runs both")
+    reported_only = ("the 1000 kg/m^3 run: its samples are not a body's motion (they sink 1.73 x faster than "
+                     "free fall from the entry speed allows); the 500 kg/m^3 run is an acceptance test")
 
     def __init__(self, config: CylinderEntryConfig = CylinderEntryConfig(), **scheme):
         self.config = config
@@ -93,7 +95,8 @@ class CylinderEntry(ValidationCase):
         dp = dp if dp is not None else self.default_dp()
         runs = {}
         for density in self.config.densities_kg_m3:
-            sub = _SingleDensity(self, density)
+            sub = PartRun(f"{self.name}_rho{density:g}", 2, lambda dp, d=density: self.build_for(dp, d),
+                          self.end_time_s(), self.recorder, lambda record, d=density: self.judge_density(d, record))
             runs[density] = (sub, sub.run(dp=dp, end_time_s=end_time_s, progress=progress, adapter=adapter))
         errors = {f"depth_error_rho{d:g}": r.metrics["depth_error"] for d, (_, r) in runs.items()}
         data_checks = {f"data_speed_over_free_fall_rho{d:g}": self.data_speed_over_free_fall(d) for d in runs}
@@ -114,6 +117,17 @@ class CylinderEntry(ValidationCase):
                           for name in data_checks}},
             passed=all(r.passed for r in results) and worst <= 0.10,
             notes={d: {k: getattr(r, k) for k in kept} for d, (_, r) in runs.items()})
+
+    def judge_density(self, density: float, record: RunRecord) -> Verdict:
+        """One density's run against its experiment."""
+        recorder = record.recorder
+        _, data = reference_table(DATA[density])
+        scale = math.sqrt(self.config.gravity_m_s2 / self.config.diameter_m)
+        t_star = recorder.column("time_s") * scale
+        covered = data[:, 0] <= t_star[-1] + 1e-9
+        simulated = np.interp(data[covered, 0], t_star, recorder.column("penetration"))
+        error = float(np.sqrt(np.mean((simulated - data[covered, 1]) ** 2))) if covered.all() else float("nan")
+        return Verdict({"depth_error": error}, {}, error <= 0.10)
 
     def data_speed_over_free_fall(self, density: float) -> float:
         """The experiment's own check: the largest mean sinking speed between
@@ -149,35 +163,3 @@ class CylinderEntry(ValidationCase):
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
-
-
-class _SingleDensity(ValidationCase):
-    """One density of the cylinder entry, run with the common loop."""
-
-    dim = 2
-
-    def __init__(self, parent: CylinderEntry, density: float):
-        self.parent = parent
-        self.density = density
-        self.name = f"{parent.name}_rho{density:g}"
-        self.last_recorder = None
-
-    def build(self, dp):
-        return self.parent.build_for(dp, self.density)
-
-    def end_time_s(self):
-        return self.parent.end_time_s()
-
-    def recorder(self, case):
-        self.last_recorder = self.parent.recorder(case)
-        return self.last_recorder
-
-    def judge(self, record: RunRecord) -> Verdict:
-        case, recorder, summary = record.case, record.recorder, record.summary
-        _, data = reference_table(DATA[self.density])
-        scale = math.sqrt(self.parent.config.gravity_m_s2 / self.parent.config.diameter_m)
-        t_star = recorder.column("time_s") * scale
-        covered = data[:, 0] <= t_star[-1] + 1e-9
-        simulated = np.interp(data[covered, 0], t_star, recorder.column("penetration"))
-        error = float(np.sqrt(np.mean((simulated - data[covered, 1]) ** 2))) if covered.all() else float("nan")
-        return Verdict({"depth_error": error}, {}, error <= 0.10)

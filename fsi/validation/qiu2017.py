@@ -116,8 +116,9 @@ SINKING = BlockConfig(block_width_m=0.02, block_height_m=0.02, block_density_kg_
 class Qiu2017Block(ValidationCase):
 
     def __init__(self, name: str, config: BlockConfig, data_file: str, description: str,
-                 scheme_defaults: dict | None = None, **scheme):
+                 scheme_defaults: dict | None = None, reported_only: str = "", **scheme):
         self.name = name
+        self.reported_only = reported_only
         self.config = config
         self.data_file = data_file
         self.description = description
@@ -128,7 +129,8 @@ class Qiu2017Block(ValidationCase):
 
     def in_dimension(self, dim: int) -> "Qiu2017Block":
         """The 2D section (x-z) of a 3D block case."""
-        section = Qiu2017Block(self.name, self.config, self.data_file, self.description, **self.scheme)
+        section = Qiu2017Block(self.name, self.config, self.data_file, self.description,
+                               reported_only=self.reported_only, **self.scheme)
         section.dim = dim
         return section
 
@@ -314,9 +316,14 @@ def BuoyantBlockRising(**scheme) -> Qiu2017Block:
     # mDBC: with plain DBC the 2D section's block rises slower and its heave is damped more
     return Qiu2017Block("buoyant_block_rising", RISING, "qiu2017_buoyant_block_rising_2d_y.csv",
                         "Qiu et al. (2017) light block rising from the tank floor",
-                        scheme_defaults={"wall_treatment": "mdbc"}, **scheme)
+                        scheme_defaults={"wall_treatment": "mdbc"},
+                        reported_only="second-hand set-up; the data climb faster than any flow of it allows "
+                                      "(the energy bound: speed_over_energy_bound_experiment 1.34 > 1)", **scheme)
 
 
 def BlockSinking(**scheme) -> Qiu2017Block:
     return Qiu2017Block("block_sinking", SINKING, "qiu2017_sinking_block_2d_y.csv",
-                        "Qiu et al. (2017) heavy block sinking from the free surface (2D)", **scheme)
+                        "Qiu et al. (2017) heavy block sinking from the free surface (2D)",
+                        reported_only="second-hand set-up (water depth, release and block from public scripts); "
+                                      "a 20 mm block of the stated density reaches the floor well before the data",
+                        **scheme)

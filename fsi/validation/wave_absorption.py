@@ -161,7 +161,8 @@ class WaveAbsorption2D(ValidationCase):
         # between the windows by 0.15 of its amplitude against 0.10 (the absorber's near field is
         # in its measured transfer function either way; further off, the delay is longer)
         motion = AbsorbingPiston(piston, gauge_offset_m=2 * dp) if absorbing else piston
-        builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle")
+        builder.add_boundary_block((-layers * dp, 0, 0), (0, 0, top), motion=motion, name="paddle",
+                                   wet_faces=("+x",))
         if damped:
             full = c.damping_start_m + c.wavelength_m
             builder.add_damping_zone((c.damping_start_m, 0, 0), (full, 0, 0), overlimit_m=end - full + dp,

@@ -97,6 +97,7 @@ def measure(name: str, size: str, threads: int, steps: int) -> dict:
 
     numba.set_num_threads(threads)
     bench = BENCH_CASES[name]
+    bench.spacing_m[size]            # an unknown size fails here, before the warm-up compiles anything
     warm_up = Simulation(build_bench_case(bench, "small"))      # first calls compile or load the cache
     for _ in range(warm_up.parameters.shepard_every_steps + 1):   # up to the first Shepard filter
         warm_up.step()
