@@ -35,7 +35,9 @@ the experiment's does) and, reported: every probe's amplitude; the incident
 and reflected waves from the reflection array WP_2-WP_4 (Mansard & Funke
 1980 least squares, fsi.run.wave_separation); the motions' phases relative
 to the incident wave's at the section's x (its phase at x = 0 less k 7.00 m),
-sim and experiment; the mean sway drift (a0 less the rest position).
+sim and experiment; the mean sway drift (a0 less the rest position); and
+the data's own check of the paddle signal, `data_wave_over_linear_theory`
+(FloatingSectionWaves.data_wave_over_linear_theory).
 Frames: sway along the flume (+x, away from the wavemaker), heave up;
 roll about the experiment's x axis, which with its y along the flume and z
 up (right-handed) is -y here, so roll = -(rotation about +y). The README's
@@ -46,6 +48,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -143,6 +146,13 @@ class Paddle:
                               self.stroke_m[keep])
 
 
+@lru_cache(maxsize=8)
+def measured_paddle(run: WaveRun, lead_s: float) -> Paddle:
+    """A run's Paddle, its data file read once (the judge, the window, the
+    build and the plot each ask for it)."""
+    return Paddle(run, lead_s)
+
+
 def first_harmonic(t: np.ndarray, y: np.ndarray, period_s: float) -> tuple[float, float, float]:
     """(mean, amplitude A, phase phi [rad]) of the least-squares y = a0 + A cos(omega t + phi)."""
     omega = 2 * math.pi / period_s
@@ -186,7 +196,7 @@ class FloatingSectionWaves(ValidationCase):
         a set-up as stated; SPH on a fine lattice would read about the
         theory's."""
         c = self.config
-        paddle = Paddle(run, c.lead_s)
+        paddle = measured_paddle(run, c.lead_s)
         lower, upper = self.window_s(run, paddle)
         k = wave_number(run.period_s, c.water_depth_m, GRAVITY)
         omega = 2 * math.pi / run.period_s
@@ -221,7 +231,7 @@ class FloatingSectionWaves(ValidationCase):
         paddle = -layers * dp
         builder.add_tank((paddle - 3 * dp, 0, 0), (end, 0, top))
         builder.add_fluid_block((0, 0, 0), (end, 0, depth))
-        motion = paddle_motion if paddle_motion is not None else Paddle(run, c.lead_s).flap()
+        motion = paddle_motion if paddle_motion is not None else measured_paddle(run, c.lead_s).flap()
         hinge = whole_spacings(HINGE_HEIGHT_M, dp)
         # water on the +x side only: the mDBC ghosts of all their layers mirror into it
         builder.add_boundary_block((paddle, 0, 0), (0, 0, hinge), name="flap foot", wet_faces=("+x",))
@@ -251,12 +261,12 @@ class FloatingSectionWaves(ValidationCase):
         return Recorder(measure, interval_s=c.sample_interval_s)
 
     def end_time_for(self, run: WaveRun) -> float:
-        paddle = Paddle(run, self.config.lead_s)
+        paddle = measured_paddle(run, self.config.lead_s)
         return self.window_s(run, paddle)[1] - paddle.run_start_s + 0.05
 
     def compare(self, run: WaveRun, recorder: Recorder) -> dict:
         """The run against its experiment over the steady window: the metrics of one wave period."""
-        paddle = Paddle(run, self.config.lead_s)
+        paddle = measured_paddle(run, self.config.lead_s)
         lower, upper = self.window_s(run, paddle)
         t_sim = recorder.column("time_s") + paddle.run_start_s
         in_sim = (t_sim >= lower) & (t_sim <= upper)
@@ -361,7 +371,7 @@ class FloatingSectionWaves(ValidationCase):
         figure, axes = plt.subplots(len(rows), len(runs), figsize=(5 * len(runs), 1.6 * len(rows)), squeeze=False,
                                     sharex="col")
         for j, (label, (sub, run)) in enumerate(runs.items()):
-            paddle = Paddle(run, self.config.lead_s)
+            paddle = measured_paddle(run, self.config.lead_s)
             lower, upper = self.window_s(run, paddle)
             t_sim = sub.last_recorder.column("time_s") + paddle.run_start_s
             shown = (paddle.time_s >= paddle.run_start_s) & (paddle.time_s <= t_sim[-1])
