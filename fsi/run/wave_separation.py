@@ -12,21 +12,21 @@ from __future__ import annotations
 import numpy as np
 
 
+def harmonic_fit(t: np.ndarray, series: np.ndarray, omega: float) -> tuple[float, complex]:
+    """(C, Z): the least-squares A cos(ωt) + B sin(ωt) + C of a series and its
+    complex amplitude Z = A - iB, so that the series' first harmonic is
+    |Z| cos(ωt + arg Z)."""
+    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
+    (a, b, mean), *_ = np.linalg.lstsq(basis, series, rcond=None)
+    return float(mean), complex(a - 1j * b)
+
+
 def incident_and_reflected(t: np.ndarray, elevation_1: np.ndarray, elevation_2: np.ndarray, omega: float,
                            k: float, x_1: float, x_2: float) -> tuple[complex, complex]:
     """(a_I, a_R), the complex amplitudes of the +x and -x waves at x = 0, from
-    two gauges at x_1 and x_2 [m] (Goda & Suzuki 1976): each series fitted as
-    A cos(ωt) + B sin(ωt) + C by least squares, Z = A - iB, then
-    Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
-    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
-    amplitudes = []
-    for series in (elevation_1, elevation_2):
-        (a, b, _), *_ = np.linalg.lstsq(basis, series, rcond=None)
-        amplitudes.append(a - 1j * b)
-    system = np.array([[np.exp(-1j * k * x_1), np.exp(1j * k * x_1)],
-                       [np.exp(-1j * k * x_2), np.exp(1j * k * x_2)]])
-    incident, reflected = np.linalg.solve(system, np.array(amplitudes))
-    return complex(incident), complex(reflected)
+    two gauges at x_1 and x_2 [m] (Goda & Suzuki 1976): each series fitted by
+    harmonic_fit, then Z_j = a_I e^{-ikx_j} + a_R e^{ikx_j} solved."""
+    return incident_and_reflected_array(t, np.array([elevation_1, elevation_2]), omega, k, np.array([x_1, x_2]))
 
 
 def reflection_two_gauges(t, elevation_1, elevation_2, omega, k, x_1, x_2) -> tuple[float, float, float]:
@@ -39,13 +39,9 @@ def incident_and_reflected_array(t: np.ndarray, elevations: np.ndarray, omega: f
                                  x: np.ndarray) -> tuple[complex, complex]:
     """(a_I, a_R) at x = 0 as incident_and_reflected, from G >= 2 gauges at
     x (G,) [m] with elevations (G, T) [m], by least squares over the gauges
-    (Mansard & Funke 1980)."""
+    (Mansard & Funke 1980; for two gauges the exact solution)."""
     x = np.asarray(x, dtype=float)
-    basis = np.stack([np.cos(omega * t), np.sin(omega * t), np.ones_like(t)], axis=1)
-    amplitudes = []
-    for series in np.asarray(elevations, dtype=float):
-        (a, b, _), *_ = np.linalg.lstsq(basis, series, rcond=None)
-        amplitudes.append(a - 1j * b)
+    amplitudes = np.array([harmonic_fit(t, series, omega)[1] for series in np.asarray(elevations, dtype=float)])
     system = np.stack([np.exp(-1j * k * x), np.exp(1j * k * x)], axis=1)
-    (incident, reflected), *_ = np.linalg.lstsq(system, np.array(amplitudes), rcond=None)
+    (incident, reflected), *_ = np.linalg.lstsq(system, amplitudes, rcond=None)
     return complex(incident), complex(reflected)

@@ -102,11 +102,15 @@ class SectionModel:
                        carried_mass_kg=(self.rig_sway_mass_kg * per, 0.0, 0.0))
 
 
+def wrapped(angle: float) -> float:
+    """An angle [rad] brought into [-pi, pi)."""
+    return float((angle + math.pi) % (2 * math.pi) - math.pi)
+
+
 def turn_about_y_rad(orientation_wxyz) -> float:
-    """A planar body's rotation about +y [rad] in (-pi, pi], from its quaternion
+    """A planar body's rotation about +y [rad] in [-pi, pi), from its quaternion
     (q and -q are the same turn: a backend may give either)."""
-    w, y = orientation_wxyz[0], orientation_wxyz[2]
-    return float((2 * math.atan2(y, w) + math.pi) % (2 * math.pi) - math.pi)
+    return wrapped(2 * math.atan2(orientation_wxyz[2], orientation_wxyz[0]))
 
 
 def add_section(builder: CaseBuilder, model: SectionModel, centre_x_m: float, water_level_m: float,

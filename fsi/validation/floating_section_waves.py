@@ -59,10 +59,11 @@ from fsi.build.case import Case, CaseBuilder
 from fsi.run.measurements import SurfaceGauges
 from fsi.run.runner import RunResult
 from fsi.run.scene import RunRecord, Verdict
-from fsi.run.wave_separation import incident_and_reflected_array
+from fsi.run.wave_separation import harmonic_fit, incident_and_reflected_array
 from fsi.sph.neighbors import CellList
 from fsi.validation.common import PartRun, Recorder, ValidationCase, case_parameters, combined_result, reference_table
-from fsi.validation.floating_section import GRAVITY, SCHEME_DEFAULTS, SectionModel, add_section, turn_about_y_rad
+from fsi.validation.floating_section import (GRAVITY, SCHEME_DEFAULTS, SectionModel, add_section, turn_about_y_rad,
+                                             wrapped)
 
 PROBES_M = {"WP_1": 3.00, "WP_2": 4.95, "WP_3": 5.20, "WP_4": 5.50, "WP_6": 8.50}
 INCIDENT_PROBE = "WP_4"
@@ -155,14 +156,8 @@ def measured_paddle(run: WaveRun, lead_s: float) -> Paddle:
 
 def first_harmonic(t: np.ndarray, y: np.ndarray, period_s: float) -> tuple[float, float, float]:
     """(mean, amplitude A, phase phi [rad]) of the least-squares y = a0 + A cos(omega t + phi)."""
-    omega = 2 * math.pi / period_s
-    basis = np.stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)], axis=1)
-    (a0, a, b), *_ = np.linalg.lstsq(basis, y, rcond=None)
-    return float(a0), float(math.hypot(a, b)), float(math.atan2(-b, a))
-
-
-def wrapped(angle: float) -> float:
-    return float((angle + math.pi) % (2 * math.pi) - math.pi)
+    mean, amplitude = harmonic_fit(t, y, 2 * math.pi / period_s)
+    return mean, float(abs(amplitude)), float(np.angle(amplitude))
 
 
 class FloatingSectionWaves(ValidationCase):
@@ -187,10 +182,10 @@ class FloatingSectionWaves(ValidationCase):
         start = front + c.ramp_periods * run.period_s
         return start, min(front + run.reflection_time_s, start + c.judged_periods * run.period_s)
 
-    def data_wave_over_linear_theory(self, run: WaveRun) -> float:
-        """The data's own check: the incident wave the reflection array
-        measured over the window, over the one linear wavemaker theory
-        (fsi.bodies.waves.flap_height_to_stroke) gives for the measured
+    def data_wave_over_linear_theory(self, run: WaveRun, incident_amplitude_m: float) -> float:
+        """The data's own check: the incident wave's amplitude that the
+        reflection array measured over the window (compare's), over the one
+        linear wavemaker theory (fsi.bodies.waves.flap_height_to_stroke) gives for the measured
         stroke, read as the displacement STROKE_ARM_M above the hinge (the
         set-up's statement) and scaled to the still water level. About 1 for
         a set-up as stated; SPH on a fine lattice would read about the
@@ -199,18 +194,13 @@ class FloatingSectionWaves(ValidationCase):
         paddle = measured_paddle(run, c.lead_s)
         lower, upper = self.window_s(run, paddle)
         k = wave_number(run.period_s, c.water_depth_m, GRAVITY)
-        omega = 2 * math.pi / run.period_s
         # the paddle's motion that made the waves in the window: the window less the travel to the array
         travel = PROBES_M[INCIDENT_PROBE] / run.group_velocity_m_s
         moving = (paddle.time_s >= lower - travel) & (paddle.time_s <= upper - travel)
         stroke_at_level = 2 * first_harmonic(paddle.time_s[moving], paddle.stroke_m[moving], run.period_s)[1] \
             * (c.water_depth_m - HINGE_HEIGHT_M) / STROKE_ARM_M
-        in_exp = (paddle.time_s >= lower) & (paddle.time_s <= upper)
-        measured = np.array([(paddle.column(f"{n} [m]") - paddle.rest_value(f"{n} [m]"))[in_exp] for n in ARRAY_PROBES])
-        incident, _ = incident_and_reflected_array(paddle.time_s[in_exp], measured, omega, k,
-                                                   np.array([PROBES_M[n] for n in ARRAY_PROBES]))
         theory = flap_height_to_stroke(k, c.water_depth_m, HINGE_HEIGHT_M) * stroke_at_level
-        return float(2 * abs(incident) / theory)
+        return float(2 * incident_amplitude_m / theory)
 
     def flume_end_m(self, run: WaveRun) -> float:
         c = self.config
@@ -301,7 +291,7 @@ class FloatingSectionWaves(ValidationCase):
             if name in ("sway_m", "heave_m", "roll_rad"):
                 result[f"{key}_phase_sim_rad"] = wrapped(sim[2] - incident_phase["sim"])
                 result[f"{key}_phase_exp_rad"] = wrapped(exp[2] - incident_phase["exp"])
-        result["data_wave_over_linear_theory"] = self.data_wave_over_linear_theory(run)
+        result["data_wave_over_linear_theory"] = self.data_wave_over_linear_theory(run, abs(waves["exp"][0]))
         result["sway_drift_sim_m"] = fits["sway_m"][0][0]
         result["sway_drift_exp_m"] = fits["sway_m"][1][0]
         for key in ("heave", "roll"):
