@@ -145,6 +145,12 @@ def cmd_run(args) -> int:
     from fsi.validation import get_case
     if args.name is None and args.restart is None:
         raise ConfigError("name a scenario, a validation case or a scene file (fsi list), or give --restart DIR")
+    if args.device == "gpu":
+        from fsi.sph.gpu import require_cuda
+        require_cuda()                          # no GPU: said before anything is built or made
+        if args.restart is not None:
+            raise ConfigError("a run on the GPU does not continue from a checkpoint yet: restart it with "
+                              "--device cpu")
     found = _runnable(args.name) if args.name is not None else None
     if found is not None and found[0] == "validation" and found[1].not_one_run:
         raise ConfigError(found[1].not_one_run)       # before any checkpoint is read or directory made
@@ -197,7 +203,7 @@ def cmd_run(args) -> int:
             recipe = _validation_recipe(scheme, dp, end)
         out = writable_directory(args.out or Path("runs") / scene.name)
     result = run_scene(scene, out, adapter=adapter, progress=sys.stderr.isatty(), checkpoints=_checkpoint_policy(args),
-                       restart=restart, recipe=recipe)
+                       restart=restart, recipe=recipe, device=args.device)
     print_summary(result)
     return 0 if result.status == "completed" else 2
 
@@ -221,24 +227,36 @@ def cmd_bench(args) -> int:
             from fsi.run.io import json_text
             print(json_text(results))
         return 0
-    from fsi.workflows.bench import BENCH_CASES, SUMMARY_SIZE, cost_flatness, print_table, run_benchmarks, summary
+    from fsi.workflows.bench import (BENCH_CASES, WALLS, cost_flatness, print_table, run_benchmarks, sizes_of, summary,
+                                     wall_cost_ratios)
     threads = tuple(int(t) for t in args.threads.split(","))
     cases = tuple(args.cases.split(","))
-    sizes = (SUMMARY_SIZE,) if args.summary and args.sizes is None else tuple((args.sizes or "small,medium,large").split(","))
+    sizes = tuple(args.sizes.split(",")) if args.sizes is not None else None
+    summary_only = args.summary and sizes is None
     for name in cases:
         if name not in BENCH_CASES:
             raise ConfigError(f"unknown benchmark case {name!r}; choose from {', '.join(BENCH_CASES)}")
-        for size in sizes:
+        for size in sizes_of(name, sizes, summary_only):
             if size not in BENCH_CASES[name].spacing_m:
                 raise ConfigError(f"unknown size {size!r} for {name}; choose from {', '.join(BENCH_CASES[name].spacing_m)}")
     if any(t < 1 for t in threads):
         raise ConfigError("--threads takes positive thread counts")
     if args.repeats < 1:
         raise ConfigError("--repeats takes a positive count")
+    walls = tuple(args.wall.split(","))
+    for wall in walls:
+        if wall not in WALLS:
+            raise ConfigError(f"unknown wall treatment {wall!r} for --wall; choose from {', '.join(WALLS)}")
+    if args.device == "gpu":
+        from fsi.sph.gpu import require_cuda
+        require_cuda()                     # no GPU: said here, not in each measuring process
+        if "mdbc" in walls:
+            raise ConfigError("the GPU path runs DBC walls only: --wall dbc with --device gpu")
     progress = None if args.json else (lambda r: print(f"  measured {r['case']} {r['size']} on {r['threads']} thread(s)",
                                                        file=sys.stderr, flush=True))
     try:
-        results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats)
+        results = run_benchmarks(cases, sizes, threads, progress, repeats=args.repeats, summary_only=summary_only,
+                                 device=args.device, walls=walls)
     except RuntimeError as error:          # a measuring process failed: its own error, not this traceback
         print(f"fsi bench: error: {error}", file=sys.stderr)
         return 1
@@ -251,8 +269,12 @@ def cmd_bench(args) -> int:
         for count in threads:
             spread = cost_flatness(results, name, count)
             if spread is not None:
-                print(f"{name}, {count} thread(s): fastest / slowest particle-steps/s over the sizes = {spread:.2f}; "
+                print(f"{name}, {count} thread(s): fastest / slowest over the sizes: particle-steps/s {spread:.2f}, "
+                      f"fluid particle-steps/s {cost_flatness(results, name, count, per='fluid'):.2f}, "
                       f"pair-steps/s {cost_flatness(results, name, count, per='pair'):.2f}")
+    for ratio in wall_cost_ratios(results):
+        print(f"{ratio['case']} {ratio['size']}, {ratio['threads']} thread(s): mDBC / DBC time per step "
+              f"= {ratio['mdbc_over_dbc']:.2f}")
     return 0
 
 
@@ -371,6 +393,9 @@ def main(argv=None) -> int:
                      help="write RUN_DIR/checkpoint.h5 every N steps")
     run.add_argument("--checkpoint-every-s", type=float, dest="checkpoint_every_s",
                      help="... every S seconds of wall-clock time (default 60 when neither is given)")
+    run.add_argument("--device", choices=["cpu", "gpu"], default="cpu",
+                     help="gpu: the particles stepped on a CUDA GPU with numba-cuda (fluid and fixed DBC walls, "
+                          "Verlet; no checkpoints yet)")
     _add_scheme_arguments(run)
     run.set_defaults(handler=cmd_run)
 
@@ -378,16 +403,22 @@ def main(argv=None) -> int:
     plot.add_argument("run_dir")
     plot.set_defaults(handler=cmd_plot)
 
-    bench = commands.add_parser("bench", help="throughput in particle-steps per second")
+    bench = commands.add_parser("bench", help="throughput in particle-steps and fluid particle-steps per second")
     bench.add_argument("--json", action="store_true")
     bench.add_argument("--summary", action="store_true", help="with --json: one object of the 2-thread figures")
     bench.add_argument("--threads", default="1,2")
-    bench.add_argument("--cases", default="dambreak2d,dambreak3d")
+    bench.add_argument("--cases", default="dambreak2d,dambreak3d,dambreak_obstacle3d")
     bench.add_argument("--sizes", default=None,
-                       help="comma list of small, medium, large (default all three; with --summary, medium)")
+                       help="comma list of small, medium, large (default all three; with --summary, each case's summary "
+                            "size: medium, large for dambreak_obstacle3d at DualSPHysics's dp)")
     bench.add_argument("--repeats", type=int, default=1,
                        help="measure everything R times in interleaved rounds and keep each row's fastest "
                             "(on a shared machine single runs of one measurement spread by 10-50 %%)")
+    bench.add_argument("--device", choices=["cpu", "gpu"], default="cpu",
+                       help="gpu: the measurements on a CUDA GPU (numba-cuda), the thread counts then ignored")
+    bench.add_argument("--wall", default="dbc",
+                       help="dbc, mdbc, or dbc,mdbc: each measurement with each, and mDBC's time per step over "
+                            "DBC's printed (and in --summary as mdbc_over_dbc)")
     bench.add_argument("--open-boundaries", action="store_true",
                        help="instead: the cost of inlets and outlets, open_channel2d with and without them")
     bench.set_defaults(handler=cmd_bench)

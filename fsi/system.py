@@ -78,11 +78,18 @@ class Simulation:
     cell_reach = {2: 1, 3: 2}
 
     def __init__(self, case: Case, guards: GuardLimits | None = None, adapter: RigidBodyAdapter | str | None = None,
-                 check_inputs: bool = True):
+                 check_inputs: bool = True, device: str = "cpu"):
         """adapter: a backend instance or name for the case's free bodies
         (default: the built-in one, when the case has bodies). check_inputs:
         refuse, before any compute, a case that fsi.build.preflight finds wrong
-        (off only to demonstrate what such a case does when run)."""
+        (off only to demonstrate what such a case does when run). device:
+        "cpu", or "gpu" (fsi.sph.gpu: the particles stepped in device memory;
+        what it does not run yet is refused here)."""
+        from fsi.sph.gpu import check_device
+        check_device(device)
+        if device == "gpu":                      # what the GPU path does not run, before any other check
+            from fsi.sph.gpu.stepper import refuse_unsupported
+            refuse_unsupported(case)
         if check_inputs:
             check_case(case)
         self.case = case
@@ -97,7 +104,7 @@ class Simulation:
         self.open_boundaries = OpenBoundaries(case.open_boundaries, self.parameters, self.state) \
             if case.open_boundaries else None
         # no pair list across a period: the images are made anew at every evaluation
-        self.fluid_rates = FluidRates(self.parameters, pair_list=False if case.periodic else None)
+        self.fluid_rates = FluidRates(self.parameters, pair_list=not case.periodic)
         self.integrator = make_integrator(self.parameters)
         self.time_s = 0.0
         self.step_count = 0
@@ -127,11 +134,22 @@ class Simulation:
             motion.reset()                   # a fresh run starts uncorrected
         self.coupling = BodyCoupling(case, adapter)
         self.coupling.place_boundaries(self.state, 0.0)
+        self.device = device
+        #: the GPU path's device state (fsi.sph.gpu.stepper), None on the CPU
+        self.device_stepper = None
+        #: on the GPU, the state (and rates) come back to the host and the guards run every this many
+        #: steps (0: only at synchronise()); 1 keeps `state` current for every reader
+        self.host_state_every_steps = 1
+        if device == "gpu":
+            from fsi.sph.gpu.stepper import DeviceStepper
+            self.device_stepper = DeviceStepper(case)
         release_freed_memory()           # what building the case left in the heap
 
     # -- the pipeline -------------------------------------------------------
     def step(self) -> float:
         """Advance one time step; returns dt [s]."""
+        if self.device_stepper is not None:
+            return self._step_on_device()
         self._reorder_if_due()                                              # memory locality
         rates = self.evaluate(self.state, self.time_s)                      # neighbours + fluid rates
         dt = stable_time_step(self.parameters, self.state, rates)           # CFL / force / viscous
@@ -158,6 +176,33 @@ class Simulation:
         self.last_dt = dt
         self._guard()                                                       # blow-up and leaks
         return dt
+
+    def _step_on_device(self) -> float:
+        dt = self._timed("fluid_forces", self.device_stepper.step)
+        check_time_step(dt, self.guards, self.step_count, self.time_s)
+        self.time_s += dt
+        self.step_count += 1
+        self.last_dt = dt
+        every = self.host_state_every_steps
+        if every and self.step_count % every == 0:
+            self.synchronise()
+        return dt
+
+    def synchronise(self) -> None:
+        """On the GPU: the device's state and last rates into `state` and
+        `rates`, then the guards (rows they remove are removed on the device
+        too). Nothing on the CPU, whose state is always current."""
+        if self.device_stepper is None:
+            return
+        self._timed("output", self.device_stepper.copy_to, self.state)
+        if self.rates is None or len(self.rates.density_rate) != self.state.count:
+            self.rates = Rates.empty(self.state.count, bodies=False, shifting=False)
+        self.device_stepper.rates_to(self.rates)
+        rows = self.state.count
+        self._guard()
+        if self.state.count != rows:
+            self.device_stepper.upload(self.state)
+            self.rates = None
 
     def evaluate(self, state: ParticleState, time_s: float) -> Rates:
         """Neighbour search and all pair terms for `state` at `time_s`."""

@@ -71,19 +71,25 @@ def test_the_floor_computes_the_solvers_pressure_and_continuity_terms():
 
 
 def _row(case, size, threads, rate):
-    return {"case": case, "size": size, "threads": threads, "particles": 10, "particle_steps_per_s": rate,
+    return {"case": case, "size": size, "threads": threads, "particles": 10, "fluid_particles": 4,
+            "particle_steps_per_s": rate, "fluid_particle_steps_per_s": 0.4 * rate, "wall_s_per_simulated_s": 1.0,
             "peak_rss_bytes": 10.0, "bytes_per_particle": 1.0, "bytes_per_particle_above_baseline": 0.5,
             "private_bytes_per_particle": 0.8, "fraction_of_floor": 0.5}
 
 
-def test_summary_takes_the_two_thread_runs_at_the_summary_size():
-    rows = [_row(c, s, t, float(t) + (10.0 if s == SUMMARY_SIZE else 0.0))
-            for c in ("dambreak2d", "dambreak3d") for s in ("small", SUMMARY_SIZE) for t in (1, 2)]
+def test_summary_takes_the_two_thread_runs_at_each_cases_summary_size():
+    """medium for the two dam breaks, DualSPHysics's dp (large) for dambreak_obstacle3d."""
+    names = ("dambreak2d", "dambreak3d", "dambreak_obstacle3d")
+    rows = [_row(c, s, t, float(t) + (10.0 if s == BENCH_CASES[c].summary_size else 0.0))
+            for c in names for s in ("small", "medium", "large") for t in (1, 2)]
     chosen = summary(rows)
-    assert set(chosen) == {"dambreak2d", "dambreak3d"}
+    assert set(chosen) == set(names)
     assert all(entry["particle_steps_per_s"] == 12.0 and entry["threads"] == 2 for entry in chosen.values())
+    assert chosen["dambreak_obstacle3d"]["size"] == "large" and chosen["dambreak3d"]["size"] == SUMMARY_SIZE
     for entry in chosen.values():
-        assert {"particles", "particle_steps_per_s", "bytes_per_particle"} <= set(entry)
+        assert {"particles", "particle_steps_per_s", "fluid_particle_steps_per_s", "wall_s_per_simulated_s",
+                "bytes_per_particle"} <= set(entry)
+        assert entry["fluid_particle_steps_per_s"] == pytest.approx(0.4 * 12.0)
 
 
 def test_cost_flatness_is_the_spread_of_throughput_over_sizes():
@@ -91,6 +97,8 @@ def test_cost_flatness_is_the_spread_of_throughput_over_sizes():
             for s, rate, pair_rate in (("small", 4.0, 40.0), ("medium", 5.0, 90.0), ("large", 3.2, 80.0))]
     assert cost_flatness(rows, "dambreak3d", 2) == pytest.approx(5.0 / 3.2)
     assert cost_flatness(rows, "dambreak3d", 2, per="pair") == pytest.approx(90.0 / 40.0)
+    rows[0]["fluid_particle_steps_per_s"] = 1.0
+    assert cost_flatness(rows, "dambreak3d", 2, per="fluid") == pytest.approx(2.0 / 1.0)
     assert cost_flatness(rows, "dambreak3d", 1) is None
 
 
@@ -108,6 +116,24 @@ def test_the_benchs_pair_count_is_the_pairs_within_the_support_with_fluid_in_the
                                                                         simulation.parameters.support_radius_m))
 
 
+def test_a_window_measurement_steps_through_the_cases_simulated_time(monkeypatch):
+    """A case with a window (dambreak_obstacle3d: the first 0.03 s) runs to
+    it and reports the steps taken, the simulated time and the fluid rate."""
+    from dataclasses import replace
+    from fsi.workflows import bench as bench_module
+    short = replace(BENCH_CASES["dambreak_obstacle3d"], window_s=0.002)
+    monkeypatch.setitem(bench_module.BENCH_CASES, "dambreak_obstacle3d", short)
+    assert bench_module.default_steps("dambreak_obstacle3d", "small") == 0
+    result = bench_module.measure("dambreak_obstacle3d", "small", 1, 0)
+    assert result["simulated_s"] + 2 * 1.5e-4 > 0.002 > result["simulated_s"] - 1e-3
+    assert result["steps"] > 5
+    assert result["fluid_particle_steps_per_s"] == pytest.approx(
+        result["fluid_particles"] * result["steps"] / result["wall_s"])
+    assert result["wall_s_per_simulated_s"] == pytest.approx(result["wall_s"] / result["simulated_s"])
+    with pytest.raises(ValueError, match="no window"):
+        bench_module.measure("dambreak2d", "small", 1, 0)
+
+
 def test_a_failed_measuring_process_is_reported_with_its_own_error():
     from fsi.workflows.bench import _measure_in_subprocess
     with pytest.raises(RuntimeError, match=r"(?s)dambreak2d huge on 1 thread.*KeyError: 'huge'"):
@@ -118,8 +144,58 @@ def test_repeats_keep_each_rows_fastest_run_its_slowest_beside_it_and_the_larges
     runs = [dict(_row("dambreak2d", "small", 2, rate), bytes_per_particle=memory)
             for rate, memory in ((3.0, 150.0), (4.0, 140.0), (3.5, 160.0))]
     runs.append(_row("dambreak2d", "medium", 2, 9.0))
+    runs[0]["fluid_particle_steps_per_s"] = 0.5
     rows = {r["size"]: r for r in best_of_repeats(runs)}
     assert rows["small"]["particle_steps_per_s"] == 4.0
     assert rows["small"]["slowest_particle_steps_per_s"] == 3.0
+    assert rows["small"]["slowest_fluid_particle_steps_per_s"] == 0.5
     assert rows["small"]["bytes_per_particle"] == 160.0
     assert rows["small"]["repeats"] == 3 and rows["medium"]["repeats"] == 1
+
+
+def test_the_obstacle_case_is_dualsphysics_casedambreak():
+    """At its dp the fluid sits on DualSPHysics's lattice: 47 x 78 x 35 =
+    128,310 particles one dp off the walls' inner layer, the scheme as the
+    XML sets it (no XSPH, no Shepard filter, Fourtakas diffusion 0.1,
+    c0 = 20 sqrt(g 0.3)); the building stands in the tank."""
+    bench = BENCH_CASES["dambreak_obstacle3d"]
+    assert bench.spacing_m[bench.summary_size] == 0.0085
+    case = build_bench_case(bench, bench.summary_size)
+    p = case.parameters
+    assert case.fluid_count == 47 * 78 * 35
+    fluid = case.state.position[case.state.fluid]
+    dp = p.particle_spacing_m
+    np.testing.assert_allclose(fluid.min(axis=0), [dp, dp, dp], atol=1e-9)
+    np.testing.assert_allclose(fluid.max(axis=0), [47 * dp, 78 * dp, 35 * dp], atol=1e-9)
+    wall = case.state.position[~case.state.fluid]
+    far = (wall[:, 0] > 1.5) & (wall[:, 2] > 0.1) & (np.abs(wall[:, 1] - 0.33) < 0.2)
+    assert wall[far, 0].min() == pytest.approx(188 * dp)        # the far wall's inner layer: 1.598 m
+    assert wall[:, 2].min() == pytest.approx(-3 * dp)
+    building = wall[(wall[:, 0] > 0.85) & (wall[:, 0] < 1.1) & (wall[:, 2] > 0.0) & (np.abs(wall[:, 1] - 0.3) < 0.1)]
+    assert building[:, 0].min() == pytest.approx(106 * dp) and building[:, 2].max() == pytest.approx(52 * dp)
+    assert p.xsph_epsilon == 0.0 and p.shepard_every_steps == 0
+    assert p.density_diffusion.value == "fourtakas" and p.density_diffusion_delta == 0.1
+    assert p.sound_speed_m_s == pytest.approx(20.0 * np.sqrt(9.81 * 0.3))
+    assert p.smoothing_length_m == pytest.approx(np.sqrt(3.0) * dp)
+    coarse = [build_bench_case(bench, size).fluid_count for size in ("small", "medium")]
+    assert coarse[0] < coarse[1] < case.fluid_count
+
+
+def test_mdbc_cost_is_its_time_per_step_over_dbcs_on_the_same_case():
+    from fsi.workflows.bench import wall_cost_ratios
+    rows = [dict(_row("dambreak3d", "medium", 2, 8.0), wall_treatment="dbc"),
+            dict(_row("dambreak3d", "medium", 2, 5.0), wall_treatment="mdbc"),
+            dict(_row("dambreak2d", "medium", 2, 9.0), wall_treatment="mdbc")]    # no DBC row beside it
+    assert wall_cost_ratios(rows) == [{"case": "dambreak3d", "size": "medium", "threads": 2,
+                                       "mdbc_over_dbc": pytest.approx(1.6)}]
+    chosen = summary(rows)
+    assert chosen["dambreak3d"]["mdbc_over_dbc"] == pytest.approx(1.6)
+    assert chosen["dambreak3d"]["particle_steps_per_s"] == 8.0           # the DBC row's figures
+    assert "dambreak2d" not in chosen
+
+
+def test_the_bench_case_is_built_with_the_wall_treatment_asked_for():
+    case = build_bench_case(BENCH_CASES["dambreak_obstacle3d"], "small", "mdbc")
+    assert case.parameters.wall_treatment.value == "mdbc" and len(case.state.ghost_offset) == case.state.count
+    with pytest.raises(ValueError, match="unknown wall treatment 'gdbc'"):
+        build_bench_case(BENCH_CASES["dambreak3d"], "small", "gdbc")

@@ -61,6 +61,26 @@ def test_bad_bench_arguments_are_clear_errors_before_any_measurement(capsys):
     assert "unknown benchmark case 'dambreak9d'" in capsys.readouterr().err
     assert main(["bench", "--repeats", "0"]) == 2
     assert "--repeats takes a positive count" in capsys.readouterr().err
+    assert main(["bench", "--wall", "dbc,gdbc"]) == 2
+    assert "unknown wall treatment 'gdbc' for --wall" in capsys.readouterr().err
+
+
+def test_the_gpu_path_without_a_gpu_is_one_line_naming_what_is_missing(capsys, monkeypatch, tmp_path):
+    """No GPU and no simulator: `fsi bench --device gpu` and `fsi run
+    --device gpu` say so before anything is measured or run; a case the GPU
+    path does not run is refused naming what it has."""
+    from numba import cuda
+    monkeypatch.setattr(cuda, "is_available", lambda: False)
+    assert main(["bench", "--device", "gpu", "--cases", "dambreak2d"]) == 2
+    assert "no CUDA GPU is available" in capsys.readouterr().err
+    out = tmp_path / "run"
+    assert main(["run", "dambreak2d", "--dp", "0.05", "--t-end", "0.001", "--device", "gpu", "--out", str(out)]) == 2
+    assert "no CUDA GPU is available" in capsys.readouterr().err
+    assert not out.exists()                                   # refused before anything was made
+    monkeypatch.setattr(cuda, "is_available", lambda: True)
+    assert main(["run", "floating_box2d", "--dp", "0.05", "--t-end", "0.001", "--device", "gpu",
+                 "--out", str(out)]) == 2
+    assert "what the GPU path does not run yet: free bodies" in capsys.readouterr().err
 
 
 def test_list_names_every_case(capsys):

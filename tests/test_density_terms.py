@@ -99,3 +99,19 @@ def test_diffusion_of_a_hydrostatic_column():
     assert np.abs(molteni[surface]).min() > 10.0
     assert np.abs(fourtakas[fluid]).max() < 0.1 * np.abs(molteni[fluid]).max()
     assert np.abs(fourtakas[surface]).max() < 0.01 * np.abs(molteni[surface]).max()
+
+
+@pytest.mark.parametrize("x", [0.0, 3e-3, -3e-3, 0.0099, -0.0099, 0.0101, 0.2, -0.2])
+def test_fourtakas_hydrostatic_part_matches_the_inverse_tait_law(x):
+    """The pair's two hydrostatic differences, from a series below
+    SERIES_LIMIT and from powers above it, are rho0 [(1 +- x)^(1/gamma) - 1]
+    to 1e-10 kg/m^3, with the pair's own density difference on top."""
+    from fsi.sph.terms.diffusion import FOURTAKAS, MOLTENI_COLAGROSSI, density_differences
+    rho0, gamma, b = 1000.0, 7.0, 1.68e5
+    gravity_dot_r = x * b / rho0
+    psi_ab, psi_ba = density_differences(FOURTAKAS, 1001.5, 1000.25, gravity_dot_r, rho0, b, gamma)
+    exact_ab = 1.25 - rho0 * ((1.0 + x) ** (1.0 / gamma) - 1.0)
+    exact_ba = -1.25 - rho0 * ((1.0 - x) ** (1.0 / gamma) - 1.0)
+    assert abs(psi_ab - exact_ab) < 1e-10
+    assert abs(psi_ba - exact_ba) < 1e-10
+    assert density_differences(MOLTENI_COLAGROSSI, 1001.5, 1000.25, gravity_dot_r, rho0, b, gamma) == (1.25, -1.25)

@@ -90,8 +90,9 @@ def own_neighbour_sums(p, state, pressure, constants):
                 c.laminar_nu, float(r @ g), rho[a], rho[b], r2, c.eta2) * v_ab
             if fluid_pair:
                 xsph[a] -= c.xsph_eps * xsph_weight(m[b], rho[a], rho[b], w) * v_ab                # Eq. 9
-                psi = diffusion.density_difference(c.diffusion_id, rho[a], rho[b], float(np.dot(c.gravity, r)),
-                                                   c.rho0, c.tait_b, c.gamma)
+                psi = rho[a] - rho[b]            # Fourtakas et al. (2019): less the hydrostatic difference
+                if c.diffusion_id == diffusion.FOURTAKAS:
+                    psi -= c.rho0 * ((1.0 + c.rho0 * float(np.dot(c.gravity, r)) / c.tait_b) ** (1.0 / c.gamma) - 1.0)
                 density_rate[a] += diffusion.diffusion_contribution(c.delta_h_c0, psi, float(r @ g), r2, c.eta2,
                                                                     m[b], rho[b])
         if kind[a] == FLUID:
@@ -172,7 +173,7 @@ def test_the_pair_list_holds_every_interacting_pair_within_support_and_skin_once
     pairs.update(state, CellList.build(state.position, p.support_radius_m, state.kind))
     listed = set()
     for row in range(state.count):
-        partners = pairs.partners[row, :pairs.counts[row]]
+        partners = pairs.partners[pairs.row_start[row]:pairs.row_start[row] + pairs.counts[row]]
         assert np.all(np.diff(partners) > 0) and np.all(partners > row)       # rising, later in the order
         a = pairs.order[row]
         listed.update((min(a, b), max(a, b)) for b in pairs.order[partners])
@@ -180,7 +181,8 @@ def test_the_pair_list_holds_every_interacting_pair_within_support_and_skin_once
     expected = {(a, b) for a, found in enumerate(brute_force_neighbour_lists(state.position, 1.1 * p.support_radius_m))
                 for b in found if a < b and (fluid[a] or fluid[b])}
     assert listed == expected
-    assert pairs.partners.shape[1] >= pairs.counts.max()      # the first rows outgrew the starting width
+    assert np.all(np.diff(pairs.row_start) == pairs.counts)       # rows end to end, no room between them
+    assert len(pairs.partners) >= pairs.row_start[-1]
 
 
 def test_a_pair_list_is_kept_while_no_particle_moved_half_its_skin_and_still_finds_the_pairs_that_closed_in():

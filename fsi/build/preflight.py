@@ -20,9 +20,10 @@ from fsi.config import ConfigError
 from fsi.sph.particles import ParticleKind
 
 #: bytes of memory per particle a run needs at its peak: the state (157 B),
-#: the rates (64 B), the neighbour grid (22 B), the integrator's copies and
-#: the writer's buffers; `fsi bench` measures 340 B per particle above the
-#: runtime at 1e6 particles (docs/performance.md)
+#: the rates (64 B), the neighbour grid (22 B), the pair list (4 B a listed
+#: pair: about 400 B in 3D), the integrator's copies and the writer's
+#: buffers; `fsi bench` measures 527 B per particle above the runtime at 1e6
+#: 3D particles, 220 B in 2D (docs/performance.md)
 BYTES_PER_PARTICLE = 1000
 #: how much of the available memory a run may plan to take
 MEMORY_SHARE = 0.8

@@ -178,18 +178,25 @@ def scenario_recipe(scene: Scene, source: str) -> dict:
 
 def run_scene(scene: Scene, run_dir: str | Path | None = None, adapter: str | None = None, progress: bool = False,
               end_time_s: float | None = None, checkpoints: CheckpointPolicy | None = CheckpointPolicy(),
-              restart: Checkpoint | None = None, recipe: dict | None = None) -> RunResult:
+              restart: Checkpoint | None = None, recipe: dict | None = None, device: str = "cpu") -> RunResult:
     """Run a scene. run_dir None: in memory, nothing written. Otherwise into
     run_dir (created): the HDF5 file is closed, with its status, whatever
     happens, and summary.json is written at the end; checkpoints: when to
     write RUN_DIR/checkpoint.h5 (None: never); restart: a checkpoint of this
     scene to continue from; recipe: what a restart rebuilds the scene from
-    (kept in the checkpoint; default: the scene's config, found by its name)."""
+    (kept in the checkpoint; default: the scene's config, found by its name).
+    device: "cpu" or "gpu" (fsi.sph.gpu; its runs write no checkpoints yet
+    and do not continue one)."""
+    if device == "gpu":
+        if restart is not None:
+            raise ConfigError("a run on the GPU does not continue from a checkpoint yet: restart it with "
+                              "--device cpu")
+        checkpoints = None
     run_dir = writable_directory(run_dir) if run_dir is not None else None
     end = end_time_s if end_time_s is not None else scene.end_time_s
     case = scene.case
     fluid_at_start = case.fluid_mass_kg, case.fluid_volume_m3      # as built: a restart rebuilds the same case
-    simulation = Simulation(case, guards=scene.guards, adapter=adapter if case.bodies else None)
+    simulation = Simulation(case, guards=scene.guards, adapter=adapter if case.bodies else None, device=device)
     particles = case.state.count if restart is None else restart.run["particles"]
     writer = None
     if run_dir is not None:

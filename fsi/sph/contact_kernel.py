@@ -10,11 +10,10 @@ from numba import njit, prange
 
 from fsi.sph.kernels import kernel_and_gradient
 from fsi.sph.neighbors import clipped_row_range, offset_in_cell, row_count, row_offsets
-from fsi.sph.pair_kernel import is_awake_body, pair_coefficient
+from fsi.sph.pair_kernel import is_awake_body, pair_coefficient, particle_scalars
 from fsi.sph.particles import ParticleKind
 from fsi.sph.terms.continuity import continuity_contribution
-from fsi.sph.terms.eos import sound_speed, tait_pressure
-from fsi.sph.terms.tensile import artificial_pressure
+from fsi.sph.terms.eos import tait_pressure
 from fsi.sph.terms.viscosity import mu
 
 FLUID = int(ParticleKind.FLUID)
@@ -73,18 +72,10 @@ def contact_rates(awake_body_particles, particles, grid, constants, pressure_onl
     radius_cells = support * inverse_cell_size
     for i in prange(awake_body_particles.shape[0]):
         a = awake_body_particles[i]
-        xa = position[a, 0]
-        ya = position[a, 1]
-        za = position[a, 2]
+        xa, ya, za, vxa, vya, vza, rho_a, p_a, c_a, tensile_a = particle_scalars(
+            a, position, velocity, density, rho0, tait_b, gamma, c0, tensile_inverse_w_dp > 0.0)
         offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell_of[a])
-        vxa = float(velocity[a, 0])
-        vya = float(velocity[a, 1])
-        vza = float(velocity[a, 2])
-        rho_a = float(density[a])
         only_pressure = group[a] < pressure_only.shape[0] and pressure_only[group[a]]
-        p_a = tait_pressure(rho_a, rho0, tait_b, gamma)
-        c_a = sound_speed(rho_a, rho0, c0, gamma)
-        tensile_a = artificial_pressure(p_a, rho_a) if tensile_inverse_w_dp > 0.0 else 0.0
         cx = 0.0
         cy = 0.0
         cz = 0.0

@@ -57,6 +57,18 @@ class GridArrays(NamedTuple):
                    cells.reach, cells.origin, cells.cell_size, cells.wet)
 
 
+class ListedPairs(NamedTuple):
+    """A pair list's rows (fsi.sph.pair_list.PairList) as the pair loop reads them."""
+
+    partners: np.ndarray        # (P,) int32, the rows one after another, positions in the list's order
+    row_start: np.ndarray       # (N + 1,) int64, row k is partners[row_start[k]:row_start[k] + counts[k]]
+    counts: np.ndarray          # (N,) int32, the length of each row
+
+    @classmethod
+    def of(cls, pair_list) -> "ListedPairs":
+        return cls(pair_list.partners, pair_list.row_start, pair_list.counts)
+
+
 class RateArrays(NamedTuple):
     """The arrays of fsi.sph.rates.Rates that the pair loops write into."""
 

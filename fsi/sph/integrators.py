@@ -44,25 +44,34 @@ class Integrator(Protocol):
         """Advance state from t to t + dt given the rates at t."""
 
 
+@njit(cache=True, inline="always")
+def verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
+                    acceleration, density_rate, xsph, shift, dt, euler, rho0):
+    """Particle i's Verlet (or Euler) update, in place; the CPU loop below
+    and the GPU path (fsi.sph.gpu) both call it."""
+    half_dt2 = 0.5 * dt * dt
+    shifting = shift.shape[0] > 0
+    rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
+    density_previous[i] = density[i]
+    if kind[i] != FLUID:
+        density[i] = boundary_density(rho_new, rho0)
+        return
+    density[i] = rho_new
+    for d in range(3):
+        v = float(velocity[i, d])
+        v_new = v + dt * acceleration[i, d] if euler else velocity_previous[i, d] + 2.0 * dt * acceleration[i, d]
+        drift = v + xsph[i, d] + (shift[i, d] if shifting else 0.0)
+        position[i, d] += dt * drift + half_dt2 * acceleration[i, d]
+        velocity_previous[i, d] = v
+        velocity[i, d] = v_new
+
+
 @njit(cache=True, parallel=True)
 def _verlet_update(kind, position, velocity, density, velocity_previous, density_previous,
                    acceleration, density_rate, xsph, shift, dt, euler, rho0):
-    half_dt2 = 0.5 * dt * dt
-    shifting = shift.shape[0] > 0
     for i in prange(position.shape[0]):
-        rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
-        density_previous[i] = density[i]
-        if kind[i] != FLUID:
-            density[i] = boundary_density(rho_new, rho0)
-            continue
-        density[i] = rho_new
-        for d in range(3):
-            v = float(velocity[i, d])
-            v_new = v + dt * acceleration[i, d] if euler else velocity_previous[i, d] + 2.0 * dt * acceleration[i, d]
-            drift = v + xsph[i, d] + (shift[i, d] if shifting else 0.0)
-            position[i, d] += dt * drift + half_dt2 * acceleration[i, d]
-            velocity_previous[i, d] = v
-            velocity[i, d] = v_new
+        verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
+                        acceleration, density_rate, xsph, shift, dt, euler, rho0)
 
 
 class VerletIntegrator:

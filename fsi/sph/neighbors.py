@@ -177,6 +177,18 @@ def _counting_sort(cell_of, kind, cell_start, order, fluid_count):
         cell_start[c] = slot
 
 
+def cells_wet_within(cells: "CellList", reach: int) -> np.ndarray:
+    """(ncells,) bool: whether fluid lies in a cell within `reach` cells of
+    each cell of `cells` (its own `wet` where the reach is its own)."""
+    if reach == cells.reach:
+        return cells.wet
+    ncells = len(cells.fluid_count)
+    wet = np.zeros(ncells, dtype=np.bool_)
+    _mark_wet_cells(cells.fluid_count, cells.shape, reach, wet, np.zeros(ncells, dtype=np.bool_),
+                    np.zeros(ncells, dtype=np.bool_))
+    return wet
+
+
 @njit(cache=True, parallel=True)
 def _mark_wet_cells(fluid_count, shape, reach, wet, along_x, along_y):
     """wet[c]: whether a cell of the block of cells within `reach` of c (cut

@@ -42,6 +42,19 @@ def is_awake_body(a, kind, group, body_awake):
     return kind[a] == BODY and (group[a] >= body_awake.shape[0] or body_awake[group[a]])
 
 
+@njit(cache=True, inline="always")
+def particle_scalars(a, position, velocity, density, rho0, tait_b, gamma, c0, tensile_on):
+    """What each pair of particle a reads of it: its position, its velocity in
+    double (single-precision state, double arithmetic: fsi.sph.particles),
+    its density, pressure (Eq. 8, from the density: no array kept), sound
+    speed and Monaghan's R_a (0 where the correction is off)."""
+    rho_a = float(density[a])
+    p_a = tait_pressure(rho_a, rho0, tait_b, gamma)
+    return (position[a, 0], position[a, 1], position[a, 2], float(velocity[a, 0]), float(velocity[a, 1]),
+            float(velocity[a, 2]), rho_a, p_a, sound_speed(rho_a, rho0, c0, gamma),
+            artificial_pressure(p_a, rho_a) if tensile_on else 0.0)
+
+
 @njit(cache=True, parallel=True)
 def zero_rates(acceleration, density_rate, xsph_sum, signal_speed, contact_acceleration):
     for i in prange(density_rate.shape[0]):
@@ -71,16 +84,16 @@ def pair_coefficient(mu_ab, pressure_a, density_a, sound_a, tensile_a, pressure_
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(particles, grid, tasks, partners, partner_counts, constants, laminar_nu, diffusion_id, y_axis,
-               rates):
+def pair_rates(particles, grid, tasks, listed, constants, laminar_nu, diffusion_id, y_axis, rates):
     """Adds each pair with fluid in it of one pass of tasks
     (FluidRates._passes) once, into both particles' rows: a task's particles
     take their neighbours later in the cell order within the task's partner
-    range: from the later half of their cells, or, where partners is given,
-    from their rows of a fsi.sph.pair_list.PairList (grid.order then the
-    list's own, and the grid's cells unused). particles, grid, constants and
-    rates are the groups of fsi.sph.groups.
-    partners, laminar_nu and diffusion_id are None where unused, and the
+    range: from the later half of their cells, or, where listed (a
+    fsi.sph.groups.ListedPairs) is given, from their rows of a
+    fsi.sph.pair_list.PairList (grid.order then the list's own, and the
+    grid's cells unused). particles, grid, constants and rates are the
+    groups of fsi.sph.groups.
+    listed, laminar_nu and diffusion_id are None where unused, and the
     loop is compiled without them; y_axis is None in a 2D run, whose
     particles all lie at y = 0 with no y velocity, and the loop is compiled
     without the y components (12-14 % of a 2D loop)."""
@@ -101,7 +114,7 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
     inverse_h = 1.0 / h
     tensile_on = tensile_inverse_w_dp > 0.0
     # the later half of a particle's cells: its own row on, in rows of x-neighbouring cells
-    rows = 1 if partners is not None else row_count(shape, reach, True)
+    rows = 1 if listed is not None else row_count(shape, reach, True)
     inverse_cell_size = 1.0 / cell_size
     radius_cells = support * inverse_cell_size
     for t in prange(tasks.shape[0]):
@@ -110,24 +123,15 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
         for ka in range(tasks[t, 0], tasks[t, 1]):
             a = order[ka]
             fluid_a = kind[a] == FLUID
-            if partners is not None:
-                if partner_counts[ka] == 0:
+            if listed is not None:
+                if listed.counts[ka] == 0:
                     continue
             elif not (fluid_a or wet[cell_of[a]]):
                 continue                                  # a dry boundary particle: no fluid pair
-            xa = position[a, 0]
-            ya = position[a, 1]
-            za = position[a, 2]
+            xa, ya, za, vxa, vya, vza, rho_a, p_a, c_a, tensile_a = particle_scalars(
+                a, position, velocity, density, rho0, tait_b, gamma, c0, tensile_on)
             offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell_of[a])
-            # single-precision state, double arithmetic (fsi.sph.particles.ParticleState)
-            vxa = float(velocity[a, 0])
-            vya = float(velocity[a, 1])
-            vza = float(velocity[a, 2])
-            rho_a = float(density[a])
             m_a = float(mass[a])
-            p_a = tait_pressure(rho_a, rho0, tait_b, gamma)      # Eq. 8, from the density: no array kept
-            c_a = sound_speed(rho_a, rho0, c0, gamma)
-            tensile_a = artificial_pressure(p_a, rho_a) if tensile_on else 0.0
             ax = 0.0
             ay = 0.0
             az = 0.0
@@ -137,9 +141,9 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
             sz = 0.0
             mu_max = 0.0
             for row in range(rows):
-                if partners is not None:
-                    first = 0
-                    stop = partner_counts[ka]
+                if listed is not None:
+                    first = listed.row_start[ka]
+                    stop = first + listed.counts[ka]
                 else:
                     dy, dz = row_offsets(row, shape, reach, True)
                     if earlier_row(dy, dz):
@@ -150,8 +154,8 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
                     first = max(start, ka + 1, partner_from)
                     stop = min(end, partner_end)
                 for k in range(first, stop):
-                    if partners is not None:
-                        kb = partners[ka, k]                  # rising: the task's range is one stretch
+                    if listed is not None:
+                        kb = listed.partners[k]               # rising: the task's range is one stretch
                         if kb < partner_from:
                             continue
                         if kb >= partner_end:
@@ -219,11 +223,9 @@ def pair_rates(particles, grid, tasks, partners, partner_counts, constants, lami
                         if diffusion_id is not None:
                             g_dot_r = gravity[0] * rx + gravity[1] * ry + gravity[2] * rz
                             r_dot_g = rx * gx + ry * gy + rz * gz
-                            psi = diffusion.density_difference(diffusion_id, rho_a, rho_b, g_dot_r,
-                                                               rho0, tait_b, gamma)
+                            psi, psi_b = diffusion.density_differences(diffusion_id, rho_a, rho_b, g_dot_r,
+                                                                       rho0, tait_b, gamma)
                             drho += diffusion.diffusion_contribution(delta_h_c0, psi, r_dot_g, r2, eta2, m_b, rho_b)
-                            psi_b = diffusion.density_difference(diffusion_id, rho_b, rho_a, -g_dot_r,
-                                                                 rho0, tait_b, gamma)
                             drho_b += diffusion.diffusion_contribution(delta_h_c0, psi_b, r_dot_g, r2, eta2,
                                                                        m_a, rho_a)
                     acceleration[b, 0] += bx

@@ -7,10 +7,10 @@ has closed the gap by at most skin / 2).
 The pair loop then visits a particle's partners instead of scanning its
 cells. In the 2D bench dam break two thirds of a cell scan's candidates lie
 beyond the support, and the pair loop over the list takes about a fifth less
-time than the scan (docs/performance.md). The list costs 4 B per listed pair:
-about 85 B per particle in 2D, but about 460 B in 3D (116 later partners
-within 1.1 x the support at h = 1.73 dp), more than all the rest of a 3D
-particle, so 3D runs scan cells (fsi.sph.rates.FluidRates).
+time than the scan; in the 3D dam break the step is 1.3-1.4 times faster,
+since a wall particle's candidates, mostly walls, are scanned only at a
+build (docs/performance.md). The list costs 4 B per listed pair, its rows end
+to end: about 100 B per particle in 2D and 410 B in 3D at 1e6 particles.
 
 Rows follow the cell order of the step's grid at the build, which right after
 a re-sort is the particles' own order: row k holds the particle order[k]'s
@@ -23,17 +23,21 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fsi.sph.neighbors import CellList, clipped_row_range, earlier_row, offset_in_cell, row_count, row_offsets
+from fsi.sph.neighbors import CellList, cells_wet_within, clipped_row_range, earlier_row, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind, ParticleState
 
 FLUID = int(ParticleKind.FLUID)
 
 
 class PairList:
-    """partners    (N, width) int32, row k: positions in `order` of the later
-                   particles within support + skin of particle order[k] that
-                   it interacts with (one of the two fluid), rising; width
-                   grows to the longest row
+    """partners    (P,) int32, the rows one after another: row k,
+                   partners[row_start[k]:row_start[k] + counts[k]], holds the
+                   positions in `order` of the later particles within
+                   support + skin of particle order[k] that it interacts
+                   with (one of the two fluid), rising; a dry wall
+                   particle's row is empty. Its capacity grows to the
+                   pairs found, with room to spare.
+    row_start   (N + 1,) int64, where each row begins
     counts      (N,) int32, the length of each row
     order       (N,) int32, the cell order of the grid the list was built
                 on (a copy: the grid is rebuilt every step)
@@ -43,15 +47,16 @@ class PairList:
                 grid and so the same list)
     """
 
-    #: rows get this much room beyond the longest one found, so that a denser spot does not refill at once
-    WIDTH_HEADROOM = 1.25
+    #: room beyond the pairs found, so that a denser spot does not reallocate at once
+    CAPACITY_HEADROOM = 1.25
 
     def __init__(self, support_m: float, skin_m: float):
         if not skin_m > 0.0:
             raise ValueError(f"a pair list needs a positive skin, got {skin_m!r} m")
         self.support_m = support_m
         self.skin_m = skin_m
-        self.partners = np.zeros((0, 0), dtype=np.int32)
+        self.partners = np.zeros(0, dtype=np.int32)
+        self.row_start = np.zeros(1, dtype=np.int64)
         self.counts = np.zeros(0, dtype=np.int32)
         self.order = np.zeros(0, dtype=np.int32)
         self.reach = 0
@@ -85,15 +90,18 @@ class PairList:
             self.counts = np.zeros(n, dtype=np.int32)
             self.order = np.zeros(n, dtype=np.int32)
             self.position_at_build = np.zeros((n, 3))
-        if self.partners.shape[0] != n:
-            self.partners = np.zeros((n, max(self.partners.shape[1], 1)), dtype=np.int32)
+            self.row_start = np.zeros(n + 1, dtype=np.int64)
         arguments = (position, state.kind, cells.cell_start, cells.order, cells.cell_of, cells.shape,
-                     cells.origin, cells.cell_size, self.reach, radius)
-        fill_pairs(*arguments, self.partners, self.counts)
-        longest = int(self.counts.max()) if n else 0
-        if longest > self.partners.shape[1]:          # rows cut short: room for the longest, and refill
-            self.partners = np.zeros((n, int(longest * self.WIDTH_HEADROOM) + 1), dtype=np.int32)
-            fill_pairs(*arguments, self.partners, self.counts)
+                     cells.origin, cells.cell_size, self.reach, radius, cells_wet_within(cells, self.reach))
+        # two passes, counting then filling: rows laid end to end take the pairs' 4 B each and no
+        # more (a rectangle as wide as the longest row took 2.4 times that in the 3D dam break)
+        fill_pairs(*arguments, self.row_start, self.partners, self.counts, False)
+        self.row_start[0] = 0
+        np.cumsum(self.counts, out=self.row_start[1:])
+        total = int(self.row_start[-1])
+        if total > len(self.partners):
+            self.partners = np.zeros(int(total * self.CAPACITY_HEADROOM) + 1, dtype=np.int32)
+        fill_pairs(*arguments, self.row_start, self.partners, self.counts, True)
         self.order[:] = cells.order
         self.position_at_build[:] = position
         self._built_for = state.rows_mark()
@@ -105,19 +113,24 @@ class PairList:
 
 
 @njit(cache=True, parallel=True)
-def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_size, reach, radius, partners, counts):
-    """Rows of PairList.partners and counts, from the later half of each
-    particle's cells (fsi.sph.pair_kernel.pair_rates takes the same), each row of cells
-    cut to what the radius reaches; a row longer than partners' width is
-    cut, its count kept."""
+def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_size, reach, radius, wet,
+               row_start, partners, counts, fill):
+    """counts of PairList's rows (fill False), or the rows themselves at
+    row_start (fill True), from the later half of each particle's cells
+    (fsi.sph.pair_kernel.pair_rates takes the same), each row of cells cut
+    to what the radius reaches. A wall particle of a cell that is not `wet`
+    (no fluid in the cells within reach) has no row and scans nothing."""
     radius2 = radius * radius
     inverse_cell_size = 1.0 / cell_size
     radius_cells = radius * inverse_cell_size
-    width = partners.shape[1]
     for ka in prange(order.shape[0]):
         a = order[ka]
         fluid_a = kind[a] == FLUID
         found = 0
+        if not (fluid_a or wet[cell_of[a]]):
+            counts[ka] = 0
+            continue
+        first = row_start[ka]
         offset_x, offset_y, offset_z = offset_in_cell(position[a, 0], position[a, 1], position[a, 2], origin,
                                                       inverse_cell_size, shape, cell_of[a])
         for row in range(row_count(shape, reach, True)):
@@ -134,8 +147,8 @@ def fill_pairs(position, kind, cell_start, order, cell_of, shape, origin, cell_s
                 ry = position[a, 1] - position[b, 1]
                 rz = position[a, 2] - position[b, 2]
                 if rx * rx + ry * ry + rz * rz < radius2:
-                    if found < width:
-                        partners[ka, found] = k
+                    if fill:
+                        partners[first + found] = k
                     found += 1
         counts[ka] = found
 

@@ -26,7 +26,7 @@ import numba
 
 from fsi.config import SPHParameters
 from fsi.sph.contact_kernel import BODY, awake_body_particles, contact_rates
-from fsi.sph.groups import GridArrays, PairConstants, ParticleArrays, RateArrays
+from fsi.sph.groups import GridArrays, ListedPairs, PairConstants, ParticleArrays, RateArrays
 from fsi.sph.neighbors import CellList
 from fsi.sph.pair_kernel import finish_rates, pair_rates, zero_rates
 from fsi.sph.pair_list import PairList
@@ -105,20 +105,19 @@ class Rates:
 class FluidRates:
     """Evaluates Rates for a state; owns its work arrays between steps."""
 
-    def __init__(self, parameters: SPHParameters, work_chunks: int | None = None, pair_list: bool | None = None):
+    def __init__(self, parameters: SPHParameters, work_chunks: int | None = None, pair_list: bool = True):
         """work_chunks: runs of the cell order the pair loop is split into,
         one per Numba thread when None. pair_list: whether the pair loop
         takes its pairs from a pair list (fsi.sph.pair_list) rather than
-        scanning the cells of the grid it is given; by default in 2D only
-        (in 3D the list would need more memory than the particles)."""
+        scanning the cells of the grid it is given (in the 3D CaseDambreak
+        the list is 19 % faster and takes about 470 B per fluid particle)."""
         self.parameters = parameters
         self.work_chunks = work_chunks
         self.constants = PairConstants.from_parameters(parameters)
         self._rates: Rates | None = None
         self._tasks: np.ndarray | None = None      # the pair loop's work, rows of _passes
         support = self.constants.support
-        self.pair_list = PairList(support, PAIR_LIST_SKIN * support) if (
-            parameters.dim == 2 if pair_list is None else pair_list) else None
+        self.pair_list = PairList(support, PAIR_LIST_SKIN * support) if pair_list else None
         self._list_passes: list[np.ndarray] = []   # the tasks over the pair list's grid, found with it
         self._all_awake = np.ones(1, dtype=np.bool_)
         self._no_pressure_only = np.zeros(0, dtype=np.bool_)
@@ -151,15 +150,15 @@ class FluidRates:
         if pairs is not None:
             if pairs.update(state, cells):
                 self._list_passes = self._pair_list_passes(cells, state.kind)
-            order, passes, partners, partner_counts = pairs.order, self._list_passes, pairs.partners, pairs.counts
+            order, passes, listed = pairs.order, self._list_passes, ListedPairs.of(pairs)
         else:
-            order, passes, partners, partner_counts = cells.order, self._passes(cells, state.kind), None, None
+            order, passes, listed = cells.order, self._passes(cells, state.kind), None
         particles, rate_arrays = ParticleArrays.of(state), RateArrays.of(r)
         cell_grid = GridArrays.of(cells)
         grid = cell_grid if pairs is None else GridArrays.of(cells, order)     # the pair list's own order
         for tasks in passes:
-            pair_rates(particles, grid, tasks, partners, partner_counts, c, self._laminar_nu, self._diffusion_id,
-                       self._y_axis, rate_arrays)
+            pair_rates(particles, grid, tasks, listed, c, self._laminar_nu, self._diffusion_id, self._y_axis,
+                       rate_arrays)
         if len(r.contact_acceleration):
             pressure_only = self._no_pressure_only if particle_contact is None else ~particle_contact
             contact_rates(self._awake_body_particles(state, awake), particles, cell_grid, c, pressure_only,

@@ -52,8 +52,14 @@ def stable_time_step(parameters: SPHParameters, state: ParticleState, rates: Rat
     """dt [s]; the fixed step where the parameters give one."""
     if parameters.fixed_time_step_s is not None:
         return parameters.fixed_time_step_s
-    h = parameters.smoothing_length_m
     force2, signal = _limits(state.kind, rates.acceleration, rates.signal_speed)
+    return time_step_from_limits(parameters, force2, signal)
+
+
+def time_step_from_limits(parameters: SPHParameters, force2: float, signal: float) -> float:
+    """dt [s] from max |f_a|^2 over fluid [m^2/s^4] and max (c_a + max_b
+    |mu_ab|) [m/s] (the CPU's _limits, or the GPU path's reduction)."""
+    h = parameters.smoothing_length_m
     if not math.isfinite(signal) or signal <= 0.0:
         return math.nan                 # a non-finite rate (or nothing that interacts): the dt guard names it
     f_max = math.sqrt(force2)

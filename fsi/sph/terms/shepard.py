@@ -16,29 +16,42 @@ from fsi.sph.particles import ParticleKind
 FLUID = int(ParticleKind.FLUID)
 
 
+@njit(cache=True)
+def filtered_density(a, position, density, mass, kind, cell_start, order, cell_of, shape, reach, h, alpha_d,
+                     kernel_id):
+    """Particle a's filtered density (Eq. 10-11) if fluid, else its own; the
+    CPU loop below and the GPU path (fsi.sph.gpu) both call it."""
+    if kind[a] != FLUID:
+        return density[a]
+    # the particle itself is in the sums, with W(0)
+    mass_sum, volume_sum, _ = kernel_sums(position[a, 0], position[a, 1], position[a, 2], cell_of[a],
+                                          position, density, mass, kind, density, False,
+                                          cell_start, order, shape, reach, h, alpha_d, kernel_id)
+    return mass_sum / volume_sum
+
+
+@njit(cache=True, inline="always")
+def take_filtered(a, density, density_previous, filtered):
+    """density <- filtered, and the Verlet history rho^{n-1} scaled by the
+    same factor, so that the two interleaved leapfrog sequences stay together
+    (in place: no copy of the old densities)."""
+    density_previous[a] *= float(filtered[a]) / density[a]
+    density[a] = filtered[a]
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def shepard_filter(position, density, mass, kind, cell_start, order, cell_of, shape, reach,
                    h, alpha_d, kernel_id, filtered):
     """Write the filtered density of fluid particles (others copied) to `filtered`."""
     for a in prange(position.shape[0]):
-        if kind[a] != FLUID:
-            filtered[a] = density[a]
-            continue
-        # the particle itself is in the sums, with W(0)
-        mass_sum, volume_sum, _ = kernel_sums(position[a, 0], position[a, 1], position[a, 2], cell_of[a],
-                                              position, density, mass, kind, density, False,
-                                              cell_start, order, shape, reach, h, alpha_d, kernel_id)
-        filtered[a] = mass_sum / volume_sum
+        filtered[a] = filtered_density(a, position, density, mass, kind, cell_start, order, cell_of, shape, reach,
+                                       h, alpha_d, kernel_id)
 
 
 @njit(cache=True, parallel=True)
 def _take_filtered(density, density_previous, filtered):
-    """density <- filtered, and the Verlet history rho^{n-1} scaled by the
-    same factor, so that the two interleaved leapfrog sequences stay together
-    (in place: no copy of the old densities)."""
     for a in prange(density.shape[0]):
-        density_previous[a] *= float(filtered[a]) / density[a]
-        density[a] = filtered[a]
+        take_filtered(a, density, density_previous, filtered)
 
 
 def apply_shepard(state, cells, constants, work: np.ndarray | None = None) -> np.ndarray:
