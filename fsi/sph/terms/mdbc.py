@@ -120,7 +120,7 @@ def mdbc_boundary_density(particles, ghost_offset, grid, constants, dim, slip_mo
 
 # not inline: inlined into the parallel loop above, Numba 0.68 made the free-slip sums vx, vy, vz
 # zero (tests/test_mdbc.py caught it)
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _fit_one(k, particles, ghost_offset, grid, kernel, dim, slip_mode, work):
     """Boundary particle k's density (and velocity) from the fit at its ghost
     node, into density[k] (velocity[k]); kernel: (h, alpha_d, kernel_id,

@@ -16,7 +16,7 @@ from fsi.sph.particles import ParticleKind
 FLUID = int(ParticleKind.FLUID)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def filtered_density(a, position, density, mass, kind, cell_start, order, cell_of, shape, reach, h, alpha_d,
                      kernel_id):
     """Particle a's filtered density (Eq. 10-11) if fluid, else its own; the
