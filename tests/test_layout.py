@@ -92,3 +92,15 @@ def test_the_checkout_imports_the_subpackages_that_an_install_maps_in():
          "tests/test_builtin_adapter.py", "tests/test_ensemble.py"],
         cwd=ROOT, env=environment, capture_output=True, text=True, timeout=300)
     assert collected.returncode == 0, collected.stdout[-3000:] + collected.stderr[-3000:]
+
+
+def test_every_subpackage_of_the_checkout_is_one_pyproject_installs():
+    """A folder of fsi/ with an __init__.py that [tool.setuptools] packages
+    does not name is missing from every install (CI caught fsi.sph.gpu so)."""
+    if not (ROOT / "pyproject.toml").is_file():
+        pytest.skip("not a checkout")
+    tomllib = pytest.importorskip("tomllib")
+    installed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(path.parent.relative_to(ROOT).parts) for path in (ROOT / "fsi").rglob("__init__.py")}
+    assert found, "no subpackage found"
+    assert found - installed == set(), f"not installed by pyproject.toml: {sorted(found - installed)}"
