@@ -124,7 +124,10 @@ def test_a_window_measurement_steps_through_the_cases_simulated_time(monkeypatch
     short = replace(BENCH_CASES["dambreak_obstacle3d"], window_s=0.002)
     monkeypatch.setitem(bench_module.BENCH_CASES, "dambreak_obstacle3d", short)
     assert bench_module.default_steps("dambreak_obstacle3d", "small") == 0
+    import numba
+    threads = numba.get_num_threads()
     result = bench_module.measure("dambreak_obstacle3d", "small", 1, 0)
+    assert numba.get_num_threads() == threads      # the process's own count back (later tests compare runs bit for bit)
     assert result["simulated_s"] + 2 * 1.5e-4 > 0.002 > result["simulated_s"] - 1e-3
     assert result["steps"] > 5
     assert result["fluid_particle_steps_per_s"] == pytest.approx(

@@ -159,10 +159,18 @@ def measure(name: str, size: str, threads: int, steps: int, device: str = "cpu",
     (fsi.sph.gpu), the state left there until the timing ends; no floor
     or pair count (NaN), which are the CPU's. wall_treatment: "dbc" or "mdbc"."""
     import numba
+    previous_threads = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:        # a caller in the same process (a test) gets its thread count back
+        return _measure(name, size, threads, steps, device, wall_treatment)
+    finally:
+        numba.set_num_threads(previous_threads)
+
+
+def _measure(name: str, size: str, threads: int, steps: int, device: str, wall_treatment: str) -> dict:
     from fsi.system import Simulation
     from fsi.workflows.bench.floor import fluid_pairs, time_floor
 
-    numba.set_num_threads(threads)
     bench = BENCH_CASES[name]
     bench.spacing_m[size]            # an unknown size fails here, before the warm-up compiles anything
     if steps <= 0 and bench.window_s is None:
