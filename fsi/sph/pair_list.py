@@ -94,7 +94,8 @@ class PairList:
         arguments = (position, state.kind, cells.cell_start, cells.order, cells.cell_of, cells.shape,
                      cells.origin, cells.cell_size, self.reach, radius, cells_wet_within(cells, self.reach))
         # two passes, counting then filling: rows laid end to end take the pairs' 4 B each and no
-        # more (a rectangle as wide as the longest row took 2.4 times that in the 3D dam break)
+        # more (a rectangle as wide as the longest row took 2.9 times that in the 3D CaseDambreak, 1.7 in
+        # the 3D bench dam break at 1e6 particles, 1.3 in 2D)
         fill_pairs(*arguments, self.row_start, self.partners, self.counts, False)
         self.row_start[0] = 0
         np.cumsum(self.counts, out=self.row_start[1:])
