@@ -88,7 +88,7 @@ sys.path.insert(0, sys.argv[1])
 from test_gpu_path import small_tank
 from fsi.sph.gpu.stepper import DeviceStepper
 from fsi.sph.neighbors import CellList
-from fsi.sph.rates import FluidRates
+from fsi.sph.rates import FluidRates, Rates
 from fsi.system import Simulation
 
 out = {}
@@ -97,14 +97,15 @@ for dim in (2, 3):
     state, p = case.state, case.parameters
     device = DeviceStepper(case)
     device.evaluate()
-    got = device.rates_to_host()
+    got = Rates.empty(state.count, bodies=False)
+    device.rates_to(got)
     cpu = FluidRates(p)(state, CellList.build(state.position, p.support_radius_m, state.kind))
     fluid = state.kind == 0
     rates = {}
     for name in ("acceleration", "density_rate", "xsph_velocity"):
         reference = getattr(cpu, name)
-        rates[name] = float(np.abs(got[name] - reference).max() / np.abs(reference).max())
-    rates["signal_speed"] = float(np.abs(got["signal_speed"][fluid] / cpu.signal_speed[fluid] - 1).max())
+        rates[name] = float(np.abs(getattr(got, name) - reference).max() / np.abs(reference).max())
+    rates["signal_speed"] = float(np.abs(got.signal_speed[fluid] / cpu.signal_speed[fluid] - 1).max())
     host = Simulation(small_tank(dim, shepard_every_steps=2))
     on_device = Simulation(small_tank(dim, shepard_every_steps=2), device="gpu")
     for _ in range(3):

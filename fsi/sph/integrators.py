@@ -44,6 +44,12 @@ class Integrator(Protocol):
         """Advance state from t to t + dt given the rates at t."""
 
 
+def euler_step_due(steps_taken: int, every: int) -> bool:
+    """Whether Verlet's step after `steps_taken` steps is its first-order Euler
+    one: the first, and every `every`-th (0: only the first)."""
+    return steps_taken == 0 or (every > 0 and steps_taken % every == 0)
+
+
 @njit(cache=True, inline="always")
 def verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
                     acceleration, density_rate, xsph, shift, dt, euler, rho0):
@@ -80,8 +86,7 @@ class VerletIntegrator:
         self.steps_taken = 0
 
     def is_euler_step(self) -> bool:
-        every = self.parameters.verlet_euler_every_steps
-        return self.steps_taken == 0 or (every > 0 and self.steps_taken % every == 0)
+        return euler_step_due(self.steps_taken, self.parameters.verlet_euler_every_steps)
 
     def advance(self, state, rates, time_s, dt, evaluate) -> None:
         _verlet_update(state.kind, state.position, state.velocity, state.density,

@@ -19,6 +19,7 @@ import numpy as np
 from fsi.config import ConfigError, IntegratorName, SPHParameters, WallTreatment
 from fsi.sph.gpu import require_cuda
 from fsi.sph.groups import GridArrays, PairConstants, ParticleArrays, RateArrays
+from fsi.sph.integrators import euler_step_due
 from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.sph.terms import diffusion
 from fsi.sph.timestep import time_step_from_limits
@@ -182,8 +183,7 @@ class DeviceStepper:
         dt = self.time_step()
         if not math.isfinite(dt) or dt <= 0.0:
             return dt
-        every = p.verlet_euler_every_steps
-        euler = self.steps_taken == 0 or (every > 0 and self.steps_taken % every == 0)
+        euler = euler_step_due(self.steps_taken, p.verlet_euler_every_steps)
         k.verlet[k.blocks(self.count), k.THREADS_PER_BLOCK](
             self.kind, self.position, self.velocity, self.density, self.velocity_previous, self.density_previous,
             self.acceleration, self.density_rate, self.xsph_velocity, self.no_shift, dt, euler,
@@ -217,7 +217,3 @@ class DeviceStepper:
         self.density_rate.copy_to_host(rates.density_rate)
         self.xsph_velocity.copy_to_host(rates.xsph_velocity)
         self.signal_speed.copy_to_host(rates.signal_speed)
-
-    def rates_to_host(self) -> dict[str, np.ndarray]:
-        return {"acceleration": self.acceleration.copy_to_host(), "density_rate": self.density_rate.copy_to_host(),
-                "xsph_velocity": self.xsph_velocity.copy_to_host(), "signal_speed": self.signal_speed.copy_to_host()}
