@@ -105,28 +105,38 @@ def obstacle_parameters(dp: float) -> SPHParameters:
                          density_diffusion_delta=0.1, xsph_epsilon=0.0, shepard_every_steps=0, cfl_number=0.2)
 
 
-def build_obstacle_case(bench: DamBreakBench, size: str, wall: str = "dbc") -> Case:
+def obstacle_builder(dp: float, wall: str = "dbc", tank_layers: int | None = None,
+                     building: bool = True) -> CaseBuilder:
     """CaseDambreak on DualSPHysics's lattice: particles at whole multiples
     of dp, the walls' inner layer on the tank's faces x = 0, y = 0, z = 0
     and the fluid from one dp off them (47 x 78 x 35 = 128,310 fluid
     particles at dp 0.0085, DualSPHysics's count); the far walls and the
-    building on the lattice points nearest their faces."""
-    dp = bench.spacing_m[size]
+    building on the lattice points nearest their faces. tank_layers: the
+    walls' depth (None: what DBC needs; 0: no tank); building False leaves
+    it out (fsi.workflows.bench.wall_cost)."""
     builder = CaseBuilder(obstacle_parameters(dp).with_changes(wall_treatment=wall))
     half = 0.5 * dp
 
     def on_lattice(length_m: float) -> float:       # the last lattice point at or before length_m, + dp / 2
         return (math.floor(length_m / dp + 1e-6) + 0.5) * dp
 
-    column = [on_lattice(extent) for extent in bench.column_m]
-    tank = [on_lattice(extent) - dp for extent in bench.tank_m]        # its inner box ends one dp before the face
-    tank[1] = column[1]                                                  # the column spans the tank's width
+    column = [on_lattice(extent) for extent in OBSTACLE_COLUMN_M]
     builder.add_fluid_block((half, half, half), column)
-    builder.add_tank((half, half, half), tank)
-    (x0, y0, _), (sx, sy, sz) = OBSTACLE_BUILDING_M
-    lower = [math.ceil(x0 / dp - 1e-6) * dp - half, math.ceil(y0 / dp - 1e-6) * dp - half, half]
-    builder.add_boundary_block(lower, (on_lattice(x0 + sx), on_lattice(y0 + sy), on_lattice(sz)), name="building")
-    return builder.build(f"{bench.name}-{size}")
+    if tank_layers != 0:
+        tank = [on_lattice(extent) - dp for extent in OBSTACLE_TANK_M]    # its inner box ends one dp before the face
+        tank[1] = column[1]                                                  # the column spans the tank's width
+        builder.add_tank((half, half, half), tank, layers=tank_layers)
+    if building:
+        (x0, y0, _), (sx, sy, sz) = OBSTACLE_BUILDING_M
+        lower = [math.ceil(x0 / dp - 1e-6) * dp - half, math.ceil(y0 / dp - 1e-6) * dp - half, half]
+        builder.add_boundary_block(lower, (on_lattice(x0 + sx), on_lattice(y0 + sy), on_lattice(sz)),
+                                   name="building")
+    return builder
+
+
+def build_obstacle_case(bench: DamBreakBench, size: str, wall: str = "dbc") -> Case:
+    """dambreak_obstacle3d at one size (obstacle_builder)."""
+    return obstacle_builder(bench.spacing_m[size], wall).build(f"{bench.name}-{size}")
 
 
 def _peak_rss_bytes() -> int:

@@ -8,30 +8,20 @@ has no walls; over the few steps timed its pairs barely change.
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
 
-from fsi.build.case import CaseBuilder
-from fsi.workflows.bench import BENCH_CASES, OBSTACLE_COLUMN_M, OBSTACLE_TANK_M, build_bench_case, obstacle_parameters
+from fsi.workflows.bench import BENCH_CASES, obstacle_builder
 
 
 def variants(size: str) -> list:
     """(label, case): the column alone, in walls of 1, 2 and 4 layers, and the whole case."""
-    bench = BENCH_CASES["dambreak_obstacle3d"]
-    dp = bench.spacing_m[size]
-    half = 0.5 * dp
-    column = [(math.floor(extent / dp + 1e-6) + 0.5) * dp for extent in OBSTACLE_COLUMN_M]
-    tank = [(math.floor(extent / dp + 1e-6) - 0.5) * dp for extent in OBSTACLE_TANK_M]
-    tank[1] = column[1]
+    dp = BENCH_CASES["dambreak_obstacle3d"].spacing_m[size]
     built = []
     for layers in (0, 1, 2, 4):
-        builder = CaseBuilder(obstacle_parameters(dp)).add_fluid_block((half, half, half), column)
-        if layers:
-            builder.add_tank((half, half, half), tank, layers=layers)
         label = f"tank, {layers} layers" if layers else "fluid alone"
-        built.append((label, builder.build(label)))
-    built.append(("tank and building", build_bench_case(bench, size)))
+        built.append((label, obstacle_builder(dp, tank_layers=layers, building=False).build(label)))
+    built.append(("tank and building", obstacle_builder(dp).build("tank and building")))
     return built
 
 
