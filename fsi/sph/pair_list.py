@@ -23,7 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fsi.sph.neighbors import CellList, cells_wet_within, clipped_row_range, earlier_row, offset_in_cell, row_count, row_offsets
+from fsi.sph.neighbors import (CellList, cells_wet_within, clipped_row_range, earlier_row, offset_in_cell, row_count,
+                               row_offsets)
 from fsi.sph.particles import ParticleKind, ParticleState
 
 FLUID = int(ParticleKind.FLUID)

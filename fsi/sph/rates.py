@@ -109,8 +109,9 @@ class FluidRates:
         """work_chunks: runs of the cell order the pair loop is split into,
         one per Numba thread when None. pair_list: whether the pair loop
         takes its pairs from a pair list (fsi.sph.pair_list) rather than
-        scanning the cells of the grid it is given (in the 3D CaseDambreak
-        the list is 19 % faster and takes about 470 B per fluid particle)."""
+        scanning the cells of the grid it is given (on the 3D bench dam break
+        the step is 1.3-1.4 times faster, and the list takes about 410 B per
+        particle at 1e6 particles: docs/performance.md)."""
         self.parameters = parameters
         self.work_chunks = work_chunks
         self.constants = PairConstants.from_parameters(parameters)

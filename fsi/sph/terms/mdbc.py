@@ -156,6 +156,7 @@ def _fit_one(k, particles, ghost_offset, grid, kernel, dim, slip_mode, work):
             velocity[k, 2] = 0.0
         return
     offset_x, offset_y, offset_z = offset_in_cell(ghost_x, ghost_y, ghost_z, origin, inverse_cell_size, shape, cell)
+    # the fit's unknowns are scaled by h so that the matrix is O(1)
     matrix[:, :] = 0.0
     rhs[:] = 0.0
     velocity_rhs[:, :] = 0.0
