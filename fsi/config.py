@@ -114,6 +114,8 @@ class SPHParameters:
     shifting_free_surface_divergence: float | None = None
     wall_treatment: WallTreatment = WallTreatment.DBC
     mdbc_slip: MdbcSlip = MdbcSlip.ZERO       # fixed walls' velocity under mDBC (fsi.sph.terms.mdbc); DBC ignores it
+    # mDBC: fluid driven into a wall loses its approach (fsi.sph.terms.no_penetration); DBC ignores it
+    mdbc_no_penetration: bool = True
     integrator: IntegratorName = IntegratorName.VERLET
     verlet_euler_every_steps: int = 40        # Euler corrective step period
     cfl_number: float = 0.2           # [-] (Monaghan & Kos 1999)

@@ -60,6 +60,11 @@ def test_wall_density_is_the_extrapolated_hydrostatic_density(dim):
     floor = wall & (s.position[:, 2] < 0) & (s.position[:, 0] > 0.1) & (s.position[:, 0] < 0.4)
     if dim == 3:
         floor &= (s.position[:, 1] > 0.1) & (s.position[:, 1] < 0.4)
+    # a layer deeper than the support below the surface (the 4th in 3D) reaches no fluid: rho0 at once
+    deep = floor & (np.linalg.norm(s.ghost_offset, axis=1) >= 2 * p.support_radius_m)
+    assert (dim == 3) == bool(deep.any())
+    np.testing.assert_array_equal(s.density[deep], 1000.0)
+    floor &= ~deep
     # the method's promise: the hydrostatic density at the ghost node, carried
     # linearly (with its gradient there) to the wall particle
     def rho(z):
@@ -134,6 +139,10 @@ def test_free_slip_walls_take_the_fluid_velocity_at_their_ghost_with_the_normal_
         floor = wall & (s.position[:, 2] < 0) & (s.position[:, 0] > 0.1) & (s.position[:, 0] < 0.4) & inside_y
         side = wall & (s.position[:, 0] < 0) & (s.position[:, 2] > 0.1) & (s.position[:, 2] < 0.4) & inside_y
         dry = wall & (s.position[:, 2] > 0.5 + 2 * p.support_radius_m)
+        # and a layer deeper than the support below the surface, which reaches no fluid (3D)
+        dry |= wall & (np.linalg.norm(s.ghost_offset, axis=1) >= 2 * p.support_radius_m)
+        floor &= ~dry
+        side &= ~dry
         assert floor.sum() > 5 and side.sum() > 5 and dry.sum() > 5
         if slip == "zero":
             np.testing.assert_array_equal(s.velocity[wall], 0.0)
@@ -198,10 +207,11 @@ def test_free_slip_walls_take_the_ringing_out_of_the_first_wall_impact():
     assert metrics["free_slip"]["peak_pressure"] < 0.6 * metrics["zero"]["peak_pressure"]
 
 
-def _paddle_holding_deep_water(wet_faces):
+def _paddle_holding_deep_water(wet_faces, no_penetration=True):
     """A 3-layer paddle block at x < 0 holding 1 m of water on its +x side, air behind it."""
     dp = 0.02
-    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=32.0, wall_treatment="mdbc")
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=32.0, wall_treatment="mdbc",
+                      mdbc_no_penetration=no_penetration)
     builder = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0, 1.0))
     builder.add_tank((-0.2, 0, 0), (0.3, 0, 1.2))
     builder.add_boundary_block((-3 * dp, 0, 0), (0, 0, 1.2), wet_faces=wet_faces)
@@ -212,8 +222,8 @@ def test_a_thin_block_wet_on_one_side_holds_the_water_when_its_wet_face_is_named
     """Each ghost node mirrors through the nearest face: without wet_faces the
     paddle's back layers mirror into the air behind it, carry no pressure and
     the water gets in (measured: a particle past the face at 0.22 s, near the
-    floor); with wet_faces=("+x",) every layer mirrors into the water and
-    none gets in."""
+    floor) unless the no-penetration correction stops it; with
+    wet_faces=("+x",) every layer mirrors into the water and none gets in."""
     def first_leak(simulation, until_s=0.3):
         while simulation.time_s < until_s:
             simulation.step()
@@ -226,7 +236,9 @@ def test_a_thin_block_wet_on_one_side_holds_the_water_when_its_wet_face_is_named
     in_block = paddle & (x < 0) & (x > -0.06) & (z > 0.05)           # the paddle, not the floor under it
     assert np.all(named.state.ghost_offset[in_block, 0] > 0)          # every layer mirrors towards +x
     assert first_leak(named) is None
-    assert first_leak(_paddle_holding_deep_water(None)) is not None
+    assert first_leak(_paddle_holding_deep_water(("+x",), no_penetration=False)) is None
+    assert first_leak(_paddle_holding_deep_water(None, no_penetration=False)) is not None
+    assert first_leak(_paddle_holding_deep_water(None)) is None
 
 
 def test_a_wet_face_that_is_not_a_face_is_refused():

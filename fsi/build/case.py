@@ -18,6 +18,7 @@ import numpy as np
 
 from fsi.bodies.types import BodyState, DegreesOfFreedom, MassProperties, RigidBodySpec
 from fsi.build.boxes import WHOLE_TOLERANCE, FluidBlock, cells_that_fit, filled_box, lattice
+from fsi.build.ghosts import SolidOccupancy, ghost_offsets_inside_box, unburied_box_ghosts, unburied_ghosts
 from fsi.config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
@@ -205,11 +206,13 @@ class CaseBuilder:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
         self._chunks.append(_Chunk(points, kind, group,
-                                   _ghost_offsets_inside_box(points, lower, upper, self.parameters.dim, faces=faces),
+                                   ghost_offsets_inside_box(points, lower, upper, self.parameters.dim, faces=faces),
                                    box=(lower, upper), faces=faces))
         self._name_structure(name)
         if motion is None:        # a fixed floor or wall is contact geometry too (a backend's statics do not move)
             self._wall_slabs.append((name or f"block {len(self._wall_slabs)}", lower.copy(), upper.copy()))
+            # and fluid found inside it has leaked (fsi.sph.guards)
+            self._containers.append(Container(lower.copy(), upper.copy(), 0.0, solid=True))
         return group
 
     def add_damping_zone(self, start_m, end_m, overlimit_m: float = 0.0,
@@ -431,18 +434,28 @@ class CaseBuilder:
                 if in_walls.any():
                     self._chunks[i] = chunk._replace(points=chunk.points[~in_walls])
 
-    def _mirror_ghosts_off_periodic_faces(self) -> None:
-        """A boundary block that runs along a periodic axis has no face across
-        it (the seam is inside the wall): its ghost nodes mirror through the
-        other faces only."""
-        periodic = {a.axis for a in self._periodic}
-        if not periodic:
+    def _place_ghost_nodes(self) -> None:
+        """mDBC's ghost nodes where water can be (fsi.build.ghosts): a block
+        mirrors through its edges and its nearest faces that are not across
+        a periodic axis (there the seam is inside the wall) and whose ghost
+        node is not inside another fixed solid (a block's face on a floor);
+        any other wall particle whose ghost node is inside another solid
+        keeps plain DBC."""
+        if self.parameters.wall_treatment != WallTreatment.MDBC:
             return
+        periodic = {a.axis for a in self._periodic}
+        fixed = [i for i, chunk in enumerate(self._chunks) if chunk.kind == ParticleKind.FIXED_BOUNDARY]
+        occupancy = SolidOccupancy([self._chunks[i].points for i in fixed], self.dp)
         for i, chunk in enumerate(self._chunks):
+            if chunk.kind not in (ParticleKind.FIXED_BOUNDARY, ParticleKind.MOVING_BOUNDARY) or chunk.ghost is None:
+                continue
+            solid = fixed.index(i) if i in fixed else -1
             if chunk.box is not None:
-                ghost = _ghost_offsets_inside_box(chunk.points, *chunk.box, self.parameters.dim, skip=periodic,
-                                                  faces=chunk.faces)
-                self._chunks[i] = chunk._replace(ghost=ghost)
+                ghost = unburied_box_ghosts(chunk.points, *chunk.box, self.parameters.dim, occupancy, solid, self.dp,
+                                            skip=periodic, faces=chunk.faces)
+            else:
+                ghost = unburied_ghosts(chunk.ghost, chunk.points, occupancy, solid)
+            self._chunks[i] = chunk._replace(ghost=ghost)
 
     def _fill_open_boundaries(self) -> None:
         """Each open boundary's buffer below its level at t = 0, once (a
@@ -460,7 +473,7 @@ class CaseBuilder:
         p = self.parameters
         self._check_resting_bodies()
         self._keep_fluid_out_of_tank_walls()
-        self._mirror_ghosts_off_periodic_faces()
+        self._place_ghost_nodes()
         water_shares = self._fit_fluid_to_solids()
         if not any(chunk.kind == ParticleKind.FLUID and len(chunk.points) for chunk in self._chunks):
             raise ConfigError(f"case {name!r} has no fluid particles")
@@ -514,24 +527,6 @@ def _face_names(wet_faces, dim: int) -> tuple | None:
     if wrong or not names:
         raise ConfigError(f"wet_faces names faces of the block among {', '.join(allowed)}; got {wet_faces!r}")
     return tuple((_AXES[name[1]], 1 if name[0] == "+" else -1) for name in names)
-
-
-def _ghost_offsets_inside_box(points, lower, upper, dim, skip=(), faces=None) -> np.ndarray:
-    """Mirror each particle of a solid block through its nearest face (of
-    `faces`, ((axis, side), ...), or all, across the axes not in `skip`)."""
-    axes = [d for d in ([0, 2] if dim == 2 else [0, 1, 2]) if d not in skip]
-    offsets = np.zeros_like(points)
-    best = np.full(len(points), np.inf)
-    for d in axes:
-        for side, face in ((-1, lower[d]), (1, upper[d])):
-            if faces is not None and (d, side) not in faces:
-                continue
-            distance = np.abs(points[:, d] - face)
-            closer = distance < best
-            best = np.where(closer, distance, best)
-            offsets[closer] = 0.0
-            offsets[closer, d] = 2.0 * (face - points[closer, d])
-    return offsets
 
 
 def default_domain(position: np.ndarray, margin: float) -> DomainBounds:

@@ -90,11 +90,14 @@ def exclude_out_of_band_fluid(state: ParticleState, rho0: float, limits: GuardLi
 @dataclass(frozen=True)
 class Container:
     """An open-topped tank: the box its walls enclose [inner_lower_m,
-    inner_upper_m] (m) and the walls' thickness (m)."""
+    inner_upper_m] (m) and the walls' thickness (m); or, with solid, a fixed
+    solid block filling [inner_lower_m, inner_upper_m] (thickness 0), which
+    fluid is never inside either."""
 
     inner_lower_m: np.ndarray
     inner_upper_m: np.ndarray
     wall_thickness_m: float
+    solid: bool = False
 
     def inside_walls(self, position: np.ndarray, dp: float, dim: int) -> np.ndarray:
         """Mask of the points deeper than half a spacing into the floor or a
@@ -153,16 +156,25 @@ def check_bodies(names, states, domain: DomainBounds, step: int, time_s: float) 
 
 
 def container_table(containers) -> np.ndarray:
-    """(C, 7) rows inner_lower (3), inner_upper (3), wall thickness [m] of the
-    containers, as the Numba checks below take them."""
-    rows = [np.concatenate([c.inner_lower_m, c.inner_upper_m, [c.wall_thickness_m]]) for c in containers]
-    return np.array(rows, dtype=np.float64).reshape(len(rows), 7)
+    """(C, 8) rows inner_lower (3), inner_upper (3), wall thickness [m] and
+    1 for a solid block, 0 for a tank, as the Numba checks below take them."""
+    rows = [np.concatenate([c.inner_lower_m, c.inner_upper_m, [c.wall_thickness_m, float(c.solid)]])
+            for c in containers]
+    return np.array(rows, dtype=np.float64).reshape(len(rows), 8)
 
 
 @njit(cache=True, inline="always")
 def _inside_walls(position, i, containers, c, margin, dim):
     """Container.inside_walls for point i and container row c: below the
-    walls' top, within their outer faces, and past the inner ones by margin."""
+    walls' top, within their outer faces, and past the inner ones by margin;
+    for a solid block, deeper than margin inside each of its faces."""
+    if containers[c, 7] > 0.5:
+        for d in range(3):
+            if dim == 2 and d == 1:
+                continue
+            if not containers[c, d] + margin < position[i, d] < containers[c, 3 + d] - margin:
+                return False
+        return True
     t = containers[c, 6]
     if position[i, 2] > containers[c, 5] or position[i, 2] < containers[c, 2] - t:
         return False

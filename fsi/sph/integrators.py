@@ -18,7 +18,10 @@ Symplectic (position Verlet, drift-kick-drift, as DualSPHysics):
     rho^{n+1} = rho^n + dt D^{n+1/2}
 
 xsph is the XSPH correction (seed Eq. 9) and shift the particle-shifting
-velocity (fsi.sph.terms.shifting), an empty array when shifting is off.
+velocity (fsi.sph.terms.shifting), an empty array when shifting is off. With
+mDBC walls the new velocity and the step's displacement of a fluid particle
+driven into a wall lose their part towards it (fsi.sph.terms.no_penetration,
+Rates.no_penetration, empty when off).
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ from fsi.config import IntegratorName, SPHParameters
 from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.sph.rates import Rates
 from fsi.sph.terms.boundary import boundary_density
+from fsi.sph.terms.no_penetration import constrained
 
 FLUID = int(ParticleKind.FLUID)
 
@@ -52,9 +56,10 @@ def euler_step_due(steps_taken: int, every: int) -> bool:
 
 @njit(cache=True, inline="always")
 def verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
-                    acceleration, density_rate, xsph, shift, dt, euler, rho0):
+                    acceleration, density_rate, xsph, shift, constraint, dt, euler, rho0):
     """Particle i's Verlet (or Euler) update, in place; the CPU loop below
-    and the GPU path (fsi.sph.gpu) both call it."""
+    and the GPU path (fsi.sph.gpu) both call it. constraint: mDBC's
+    no-penetration rows (Rates.no_penetration), (0, 7) when off."""
     half_dt2 = 0.5 * dt * dt
     shifting = shift.shape[0] > 0
     rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
@@ -63,21 +68,33 @@ def verlet_particle(i, kind, position, velocity, density, velocity_previous, den
         density[i] = boundary_density(rho_new, rho0)
         return
     density[i] = rho_new
+    v_new = (_verlet_velocity(i, 0, velocity, velocity_previous, acceleration, dt, euler),
+             _verlet_velocity(i, 1, velocity, velocity_previous, acceleration, dt, euler),
+             _verlet_velocity(i, 2, velocity, velocity_previous, acceleration, dt, euler))
+    step = (dt * (velocity[i, 0] + xsph[i, 0] + (shift[i, 0] if shifting else 0.0)) + half_dt2 * acceleration[i, 0],
+            dt * (velocity[i, 1] + xsph[i, 1] + (shift[i, 1] if shifting else 0.0)) + half_dt2 * acceleration[i, 1],
+            dt * (velocity[i, 2] + xsph[i, 2] + (shift[i, 2] if shifting else 0.0)) + half_dt2 * acceleration[i, 2])
+    if constraint.shape[0] > 0:
+        v_new, step = constrained(i, constraint, v_new, step, dt)
     for d in range(3):
-        v = float(velocity[i, d])
-        v_new = v + dt * acceleration[i, d] if euler else velocity_previous[i, d] + 2.0 * dt * acceleration[i, d]
-        drift = v + xsph[i, d] + (shift[i, d] if shifting else 0.0)
-        position[i, d] += dt * drift + half_dt2 * acceleration[i, d]
-        velocity_previous[i, d] = v
-        velocity[i, d] = v_new
+        position[i, d] += step[d]
+        velocity_previous[i, d] = velocity[i, d]
+        velocity[i, d] = v_new[d]
+
+
+@njit(cache=True, inline="always")
+def _verlet_velocity(i, d, velocity, velocity_previous, acceleration, dt, euler):
+    if euler:
+        return float(velocity[i, d]) + dt * acceleration[i, d]
+    return float(velocity_previous[i, d]) + 2.0 * dt * acceleration[i, d]
 
 
 @njit(cache=True, parallel=True)
 def _verlet_update(kind, position, velocity, density, velocity_previous, density_previous,
-                   acceleration, density_rate, xsph, shift, dt, euler, rho0):
+                   acceleration, density_rate, xsph, shift, constraint, dt, euler, rho0):
     for i in prange(position.shape[0]):
         verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
-                        acceleration, density_rate, xsph, shift, dt, euler, rho0)
+                        acceleration, density_rate, xsph, shift, constraint, dt, euler, rho0)
 
 
 class VerletIntegrator:
@@ -91,8 +108,8 @@ class VerletIntegrator:
     def advance(self, state, rates, time_s, dt, evaluate) -> None:
         _verlet_update(state.kind, state.position, state.velocity, state.density,
                        state.velocity_previous, state.density_previous,
-                       rates.acceleration, rates.density_rate, rates.xsph_velocity, rates.shifting_velocity, dt,
-                       self.is_euler_step(),
+                       rates.acceleration, rates.density_rate, rates.xsph_velocity, rates.shifting_velocity,
+                       rates.no_penetration, dt, self.is_euler_step(),
                        self.parameters.reference_density_kg_m3)
         self.steps_taken += 1
 
@@ -112,18 +129,23 @@ def _symplectic_predict(kind, position, velocity, density, acceleration, density
 
 @njit(cache=True, parallel=True)
 def _symplectic_correct(kind, position, velocity, density, position_start, velocity_start, density_start,
-                        acceleration, density_rate, xsph, shift, dt, rho0):
+                        acceleration, density_rate, xsph, shift, constraint, dt, rho0):
     shifting = shift.shape[0] > 0
     for i in prange(position.shape[0]):
         density[i] = density_start[i] + dt * density_rate[i]
         if kind[i] != FLUID:
             density[i] = boundary_density(density[i], rho0)
             continue
+        v_new = (velocity_start[i, 0] + dt * acceleration[i, 0], velocity_start[i, 1] + dt * acceleration[i, 1],
+                 velocity_start[i, 2] + dt * acceleration[i, 2])
+        step = (dt * (0.5 * (v_new[0] + velocity_start[i, 0]) + xsph[i, 0] + (shift[i, 0] if shifting else 0.0)),
+                dt * (0.5 * (v_new[1] + velocity_start[i, 1]) + xsph[i, 1] + (shift[i, 1] if shifting else 0.0)),
+                dt * (0.5 * (v_new[2] + velocity_start[i, 2]) + xsph[i, 2] + (shift[i, 2] if shifting else 0.0)))
+        if constraint.shape[0] > 0:
+            v_new, step = constrained(i, constraint, v_new, step, dt)
         for d in range(3):
-            v_new = velocity_start[i, d] + dt * acceleration[i, d]
-            drift = 0.5 * (v_new + velocity_start[i, d]) + xsph[i, d] + (shift[i, d] if shifting else 0.0)
-            position[i, d] = position_start[i, d] + dt * drift
-            velocity[i, d] = v_new
+            position[i, d] = position_start[i, d] + step[d]
+            velocity[i, d] = v_new[d]
 
 
 class SymplecticIntegrator:
@@ -153,7 +175,7 @@ class SymplecticIntegrator:
         _symplectic_correct(state.kind, state.position, state.velocity, state.density,
                             position_start, velocity_start, density_start,
                             half.acceleration, half.density_rate, half.xsph_velocity, half.shifting_velocity,
-                            dt, rho0)
+                            half.no_penetration, dt, rho0)
 
 
 def make_integrator(parameters: SPHParameters) -> Integrator:

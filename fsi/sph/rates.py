@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numba
 
-from fsi.config import SPHParameters
+from fsi.config import SPHParameters, WallTreatment
 from fsi.sph.contact_kernel import BODY, awake_body_particles, contact_rates
 from fsi.sph.groups import GridArrays, ListedPairs, PairConstants, ParticleArrays, RateArrays
 from fsi.sph.neighbors import CellList
@@ -32,6 +32,7 @@ from fsi.sph.pair_kernel import finish_rates, pair_rates, zero_rates
 from fsi.sph.pair_list import PairList
 from fsi.sph.particles import ParticleState
 from fsi.sph.terms import diffusion
+from fsi.sph.terms.no_penetration import COLUMNS, fill_no_penetration
 from fsi.sph.terms.shifting import FREE_SURFACE_DIVERGENCE, fill_shifting_velocity
 from fsi.sph.work_split import fill_tasks
 
@@ -67,6 +68,11 @@ class Rates:
     position_divergence (N,) float32, div r of each fluid particle (about dim
                         inside the fluid, less at the free surface), which
                         decides who is shifted; (0,) when shifting is off
+    no_penetration      (N, 7) float32, mDBC walls: per fluid particle inside a
+                        wall's surface the unit normal out of it (3), the
+                        share of its motion into the wall removed (0..1) and
+                        the walls' velocity m/s (3), which the integrator
+                        applies (fsi.sph.terms.no_penetration); (0, 7) when off
 
     The pair loop sums in double and stores in single precision, as
     DualSPHysics does: a rate only scales a step's increment. A particle's
@@ -84,22 +90,25 @@ class Rates:
     contact_acceleration: np.ndarray
     shifting_velocity: np.ndarray
     position_divergence: np.ndarray
+    no_penetration: np.ndarray
 
     @classmethod
-    def empty(cls, n: int, bodies: bool = True, shifting: bool = False) -> "Rates":
+    def empty(cls, n: int, bodies: bool = True, shifting: bool = False, no_penetration: bool = False) -> "Rates":
         """bodies False: no contact accelerations kept (12 B per particle);
-        shifting False: no shifting velocities or divergences (16 B)."""
+        shifting False: no shifting velocities or divergences (16 B);
+        no_penetration False: no wall constraint (28 B)."""
         single = np.float32
         return cls(np.zeros((n, 3), single), np.zeros(n, single), np.zeros((n, 3), single), np.zeros(n, single),
                    np.zeros((n if bodies else 0, 3), single),
-                   np.zeros((n if shifting else 0, 3), single), np.zeros(n if shifting else 0, single))
+                   np.zeros((n if shifting else 0, 3), single), np.zeros(n if shifting else 0, single),
+                   np.zeros((n if no_penetration else 0, COLUMNS), single))
 
     def head(self, n: int) -> "Rates":
         """The first n rows, as views (the real particles of a state with
         periodic images after them, fsi.sph.periodic); an array kept empty stays empty."""
         return Rates(*(array[:n] if len(array) else array for array in (
             self.acceleration, self.density_rate, self.xsph_velocity, self.signal_speed,
-            self.contact_acceleration, self.shifting_velocity, self.position_divergence)))
+            self.contact_acceleration, self.shifting_velocity, self.position_divergence, self.no_penetration)))
 
 
 class FluidRates:
@@ -131,6 +140,7 @@ class FluidRates:
         self._y_axis = 1 if parameters.dim == 3 else None
         self.shifting = parameters.shifting_coefficient > 0.0
         self._shifting_coefficient_h = parameters.shifting_coefficient * parameters.smoothing_length_m
+        self.no_penetration = parameters.wall_treatment is WallTreatment.MDBC and parameters.mdbc_no_penetration
         surface = parameters.shifting_free_surface_divergence
         self._surface_divergence = FREE_SURFACE_DIVERGENCE[parameters.dim] if surface is None else surface
 
@@ -142,7 +152,8 @@ class FluidRates:
         alone (contact_rates' pressure_only)."""
         n = state.count
         if self._rates is None or len(self._rates.density_rate) != n:
-            self._rates = Rates.empty(n, bodies=bool(np.any(state.kind == BODY)), shifting=self.shifting)
+            self._rates = Rates.empty(n, bodies=bool(np.any(state.kind == BODY)), shifting=self.shifting,
+                                      no_penetration=self.no_penetration)
         r = self._rates
         c = self.constants
         awake = self._all_awake if body_awake is None or len(body_awake) == 0 else body_awake
@@ -168,6 +179,9 @@ class FluidRates:
         if self.shifting:
             fill_shifting_velocity(particles, cell_grid, c, 1.0 / c.h, self._shifting_coefficient_h,
                                    self._surface_divergence, r.shifting_velocity, r.position_divergence)
+        if self.no_penetration:
+            fill_no_penetration(particles, state.ghost_offset, cell_grid, self.parameters.particle_spacing_m,
+                                r.no_penetration)
         return r
 
     def _awake_body_particles(self, state: ParticleState, awake: np.ndarray) -> np.ndarray:

@@ -117,11 +117,11 @@ def time_step_limits(kind, acceleration, signal_speed, limits, nonfinite):
 
 @cuda.jit
 def verlet(kind, position, velocity, density, velocity_previous, density_previous, acceleration, density_rate,
-           xsph, shift, dt, euler, rho0):
+           xsph, shift, constraint, dt, euler, rho0):
     i = cuda.grid(1)
     if i < position.shape[0]:
         verlet_particle(i, kind, position, velocity, density, velocity_previous, density_previous,
-                        acceleration, density_rate, xsph, shift, dt, euler, rho0)
+                        acceleration, density_rate, xsph, shift, constraint, dt, euler, rho0)
 
 
 @cuda.jit

@@ -101,6 +101,7 @@ class DeviceStepper:
         self.xsph_velocity = cuda.device_array((n, 3), dtype=np.float32)
         self.signal_speed = cuda.device_array(n, dtype=np.float32)
         self.no_shift = cuda.device_array((0, 3), dtype=np.float32)
+        self.no_constraint = cuda.device_array((0, 7), dtype=np.float32)     # mDBC's no-penetration (refused here)
         self.filtered = cuda.device_array(n, dtype=np.float32)
         self.cell_of = cuda.device_array(n, dtype=np.int32)
         self.order = cuda.device_array(n, dtype=np.int32)
@@ -186,7 +187,7 @@ class DeviceStepper:
         euler = euler_step_due(self.steps_taken, p.verlet_euler_every_steps)
         k.verlet[k.blocks(self.count), k.THREADS_PER_BLOCK](
             self.kind, self.position, self.velocity, self.density, self.velocity_previous, self.density_previous,
-            self.acceleration, self.density_rate, self.xsph_velocity, self.no_shift, dt, euler,
+            self.acceleration, self.density_rate, self.xsph_velocity, self.no_shift, self.no_constraint, dt, euler,
             p.reference_density_kg_m3)
         self.steps_taken += 1
         if p.shepard_every_steps and self.steps_taken % p.shepard_every_steps == 0:

@@ -146,7 +146,11 @@ def _fit_one(k, particles, ghost_offset, grid, kernel, dim, slip_mode, work):
     ghost_y = position[k, 1] + gy
     ghost_z = position[k, 2] + gz
     cell = cell_containing(ghost_x, ghost_y, ghost_z, origin, cell_size, shape)
-    if not wet[cell]:
+    # a particle deeper than the support below the wall's surface (half its ghost offset) has no
+    # fluid within its support unless the fluid is inside the surface, where the kernel at 2h
+    # weighs nothing: the fourth of four layers in 3D at h = 1.73 dp (3.5 dp deep, 2h = 3.46 dp)
+    deeper_than_support = gx * gx + gy * gy + gz * gz >= 16.0 * h * h
+    if deeper_than_support or not wet[cell]:
         # no fluid in the cells the search would visit: what it would find, at once (rho0, and
         # zero velocity where the wall takes the fluid's)
         density[k] = rho0
