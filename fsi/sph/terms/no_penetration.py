@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell, row_count, row_offsets
@@ -210,6 +209,3 @@ def _axis_constrained(signed_factor, wall_velocity, velocity, step, dt):
         step -= factor * relative_step
     return velocity, step
 
-
-def empty_constraint() -> np.ndarray:
-    return np.zeros((0, COLUMNS), dtype=np.float32)
