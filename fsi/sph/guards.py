@@ -101,17 +101,18 @@ class Container:
 
     def inside_walls(self, position: np.ndarray, dp: float, dim: int) -> np.ndarray:
         """Mask of the points deeper than half a spacing into the floor or a
-        side wall: past the first layer of wall particles, where no fluid
-        particle can be unless it is leaking through (above the walls' top,
-        water that overtops is not a leak)."""
+        side wall, or below the walls' crest: past the first layer of wall
+        particles, where no fluid particle can be unless it is leaking
+        through (above the crest, water that overtops is not a leak)."""
         return points_in_walls(position, [self], 0.5 * dp, dim)
 
 
 def points_in_walls(position: np.ndarray, containers, margin_m: float, dim: int) -> np.ndarray:
     """Mask of the points (M, 3) [m] in a container's walls: below their
-    top, within their outer faces, and past an inner face by more than
-    margin_m [m]; a negative margin_m takes in the points closer than
-    |margin_m| to an inner face from inside as well."""
+    top by more than margin_m [m], within their outer faces, and past an
+    inner face by more than margin_m; a negative margin_m takes in the
+    points closer than |margin_m| to an inner face or the top from outside
+    as well."""
     inside = np.empty(len(position), dtype=bool)
     _inside_walls_mask(np.ascontiguousarray(position, dtype=np.float64), container_table(containers), margin_m,
                        dim, inside)
@@ -176,7 +177,10 @@ def _inside_walls(position, i, containers, c, margin, dim):
                 return False
         return True
     t = containers[c, 6]
-    if position[i, 2] > containers[c, 5] or position[i, 2] < containers[c, 2] - t:
+    # the walls' crest counts as a face: water that overtops and rests on it is not past the
+    # crest's row of particles (measured: 10 particles on the far wall's crest, 0.05-0.2 dp below
+    # its level, counted as leaked in dambreak_box3d with free-slip mDBC at dp 0.017 m)
+    if position[i, 2] > containers[c, 5] - margin or position[i, 2] < containers[c, 2] - t:
         return False
     within = True
     past = position[i, 2] < containers[c, 2] - margin

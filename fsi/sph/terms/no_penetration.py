@@ -178,6 +178,9 @@ def fill_no_penetration(particles, ghost_offset, grid, dp, out):
         _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out)
 
 
+# Numba's cache of a caller is keyed on the caller's own file: the integrators inline this, so after
+# editing it touch fsi/sph/integrators.py (or clear __pycache__), or a cached Verlet keeps the old
+# body (it did once here, and the runs measured a version that no longer existed)
 @njit(cache=True, inline="always")
 def constrained(i, constraint, v_new, displacement, dt):
     """Particle i's new velocity and step displacement (3-tuples) with the
