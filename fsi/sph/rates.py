@@ -69,8 +69,9 @@ class Rates:
                         inside the fluid, less at the free surface), which
                         decides who is shifted; (0,) when shifting is off
     no_penetration      (N, 7) float32, mDBC walls: per fluid particle inside a
-                        wall's surface the unit normal out of it (3), the
-                        share of its motion into the wall removed (0..1) and
+                        wall's surface the share of its motion into the wall
+                        removed on each axis (0..1), signed as the wall's
+                        normal out of it (3), the largest of the three, and
                         the walls' velocity m/s (3), which the integrator
                         applies (fsi.sph.terms.no_penetration); (0, 7) when off
 
