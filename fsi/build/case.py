@@ -18,7 +18,7 @@ import numpy as np
 
 from fsi.bodies.types import BodyState, DegreesOfFreedom, MassProperties, RigidBodySpec
 from fsi.build.boxes import WHOLE_TOLERANCE, FluidBlock, cells_that_fit, filled_box, lattice
-from fsi.build.ghosts import SolidOccupancy, ghost_offsets_inside_box, unburied_box_ghosts, unburied_ghosts
+from fsi.build.ghosts import SolidOccupancy, unburied_box_ghosts, unburied_ghosts
 from fsi.config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
@@ -205,9 +205,8 @@ class CaseBuilder:
         if motion is not None:
             self._motions[group] = motion
         points = lattice(lower, upper, self.dp, self.parameters.dim)
-        self._chunks.append(_Chunk(points, kind, group,
-                                   ghost_offsets_inside_box(points, lower, upper, self.parameters.dim, faces=faces),
-                                   box=(lower, upper), faces=faces))
+        # its ghost nodes are placed at build, through its faces (_place_ghost_nodes)
+        self._chunks.append(_Chunk(points, kind, group, box=(lower, upper), faces=faces))
         self._name_structure(name)
         if motion is None:        # a fixed floor or wall is contact geometry too (a backend's statics do not move)
             self._wall_slabs.append((name or f"block {len(self._wall_slabs)}", lower.copy(), upper.copy()))
@@ -447,7 +446,9 @@ class CaseBuilder:
         fixed = [i for i, chunk in enumerate(self._chunks) if chunk.kind == ParticleKind.FIXED_BOUNDARY]
         occupancy = SolidOccupancy([self._chunks[i].points for i in fixed], self.dp)
         for i, chunk in enumerate(self._chunks):
-            if chunk.kind not in (ParticleKind.FIXED_BOUNDARY, ParticleKind.MOVING_BOUNDARY) or chunk.ghost is None:
+            if chunk.kind not in (ParticleKind.FIXED_BOUNDARY, ParticleKind.MOVING_BOUNDARY):
+                continue
+            if chunk.box is None and chunk.ghost is None:
                 continue
             solid = fixed.index(i) if i in fixed else -1
             if chunk.box is not None:

@@ -44,17 +44,9 @@ def box_face_offsets(points: np.ndarray, lower, upper, dim: int, skip=(), faces=
         return np.zeros((len(points), 0, 3)), np.zeros((len(points), 0))
     offsets = np.stack(offsets, axis=1)
     distances = np.stack(distances, axis=1)
-    # stable: of faces at the same distance, the first in x, y, z order (an edge particle's ghost
-    # mirrors through its x face, as before)
+    # stable: of faces at the same distance, the first in x, y, z order
     order = np.argsort(distances, axis=1, kind="stable")
     return np.take_along_axis(offsets, order[:, :, None], axis=1), np.take_along_axis(distances, order, axis=1)
-
-
-def ghost_offsets_inside_box(points, lower, upper, dim, skip=(), faces=None) -> np.ndarray:
-    """Mirror each particle of a solid block through its nearest face (of
-    `faces`, or all, across the axes not in `skip`): (M, 3) [m]."""
-    offsets, _ = box_face_offsets(points, lower, upper, dim, skip, faces)
-    return offsets[:, 0] if offsets.shape[1] else np.zeros_like(points)
 
 
 class SolidOccupancy:

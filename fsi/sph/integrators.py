@@ -61,7 +61,6 @@ def verlet_particle(i, kind, position, velocity, density, velocity_previous, den
     and the GPU path (fsi.sph.gpu) both call it. constraint: mDBC's
     no-penetration rows (Rates.no_penetration), (0, 7) when off."""
     half_dt2 = 0.5 * dt * dt
-    shifting = shift.shape[0] > 0
     rho_new = density[i] + dt * density_rate[i] if euler else density_previous[i] + 2.0 * dt * density_rate[i]
     density_previous[i] = density[i]
     if kind[i] != FLUID:
@@ -71,15 +70,22 @@ def verlet_particle(i, kind, position, velocity, density, velocity_previous, den
     v_new = (_verlet_velocity(i, 0, velocity, velocity_previous, acceleration, dt, euler),
              _verlet_velocity(i, 1, velocity, velocity_previous, acceleration, dt, euler),
              _verlet_velocity(i, 2, velocity, velocity_previous, acceleration, dt, euler))
-    step = (dt * (velocity[i, 0] + xsph[i, 0] + (shift[i, 0] if shifting else 0.0)) + half_dt2 * acceleration[i, 0],
-            dt * (velocity[i, 1] + xsph[i, 1] + (shift[i, 1] if shifting else 0.0)) + half_dt2 * acceleration[i, 1],
-            dt * (velocity[i, 2] + xsph[i, 2] + (shift[i, 2] if shifting else 0.0)) + half_dt2 * acceleration[i, 2])
+    step = (dt * (velocity[i, 0] + _drift_correction(i, 0, xsph, shift)) + half_dt2 * acceleration[i, 0],
+            dt * (velocity[i, 1] + _drift_correction(i, 1, xsph, shift)) + half_dt2 * acceleration[i, 1],
+            dt * (velocity[i, 2] + _drift_correction(i, 2, xsph, shift)) + half_dt2 * acceleration[i, 2])
     if constraint.shape[0] > 0:
         v_new, step = constrained(i, constraint, v_new, step, dt)
     for d in range(3):
         position[i, d] += step[d]
         velocity_previous[i, d] = velocity[i, d]
         velocity[i, d] = v_new[d]
+
+
+@njit(cache=True, inline="always")
+def _drift_correction(i, d, xsph, shift):
+    """What the position update adds to particle i's velocity on axis d: the
+    XSPH correction and, where shifting is on, the shifting velocity."""
+    return xsph[i, d] + (shift[i, d] if shift.shape[0] > 0 else 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -116,21 +122,19 @@ class VerletIntegrator:
 
 @njit(cache=True, parallel=True)
 def _symplectic_predict(kind, position, velocity, density, acceleration, density_rate, xsph, shift, dt, rho0):
-    shifting = shift.shape[0] > 0
     for i in prange(position.shape[0]):
         density[i] += 0.5 * dt * density_rate[i]
         if kind[i] != FLUID:
             density[i] = boundary_density(density[i], rho0)
             continue
         for d in range(3):
-            position[i, d] += 0.5 * dt * (velocity[i, d] + xsph[i, d] + (shift[i, d] if shifting else 0.0))
+            position[i, d] += 0.5 * dt * (velocity[i, d] + _drift_correction(i, d, xsph, shift))
             velocity[i, d] += 0.5 * dt * acceleration[i, d]
 
 
 @njit(cache=True, parallel=True)
 def _symplectic_correct(kind, position, velocity, density, position_start, velocity_start, density_start,
                         acceleration, density_rate, xsph, shift, constraint, dt, rho0):
-    shifting = shift.shape[0] > 0
     for i in prange(position.shape[0]):
         density[i] = density_start[i] + dt * density_rate[i]
         if kind[i] != FLUID:
@@ -138,9 +142,9 @@ def _symplectic_correct(kind, position, velocity, density, position_start, veloc
             continue
         v_new = (velocity_start[i, 0] + dt * acceleration[i, 0], velocity_start[i, 1] + dt * acceleration[i, 1],
                  velocity_start[i, 2] + dt * acceleration[i, 2])
-        step = (dt * (0.5 * (v_new[0] + velocity_start[i, 0]) + xsph[i, 0] + (shift[i, 0] if shifting else 0.0)),
-                dt * (0.5 * (v_new[1] + velocity_start[i, 1]) + xsph[i, 1] + (shift[i, 1] if shifting else 0.0)),
-                dt * (0.5 * (v_new[2] + velocity_start[i, 2]) + xsph[i, 2] + (shift[i, 2] if shifting else 0.0)))
+        step = (dt * (0.5 * (v_new[0] + velocity_start[i, 0]) + _drift_correction(i, 0, xsph, shift)),
+                dt * (0.5 * (v_new[1] + velocity_start[i, 1]) + _drift_correction(i, 1, xsph, shift)),
+                dt * (0.5 * (v_new[2] + velocity_start[i, 2]) + _drift_correction(i, 2, xsph, shift)))
         if constraint.shape[0] > 0:
             v_new, step = constrained(i, constraint, v_new, step, dt)
         for d in range(3):

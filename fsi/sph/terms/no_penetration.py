@@ -52,7 +52,7 @@ import math
 
 from numba import njit, prange
 
-from fsi.sph.neighbors import cell_containing, clipped_row_range, offset_in_cell, row_count, row_offsets
+from fsi.sph.neighbors import clipped_row_range, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -79,8 +79,8 @@ COLUMNS = 7
 @njit(cache=True)
 def _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out):
     """Row a of the constraint (module docstring) into out[a]."""
-    cell_start, order, origin, cell_size, shape, reach = (grid.cell_start, grid.order, grid.origin,
-                                                          grid.cell_size, grid.shape, grid.reach)
+    cell_start, order, cell_of, origin, cell_size, shape, reach = (grid.cell_start, grid.order, grid.cell_of,
+                                                                   grid.origin, grid.cell_size, grid.shape, grid.reach)
     for c in range(COLUMNS):
         out[a, c] = 0.0
     xa = position[a, 0]
@@ -90,7 +90,7 @@ def _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out):
     radius = REACH_DP * dp
     radius2 = radius * radius
     first_layer2 = (FIRST_LAYER_DP * dp) ** 2
-    cell = cell_containing(xa, ya, za, origin, cell_size, shape)
+    cell = cell_of[a]
     offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell)
     count = 0
     fx = 0.0
