@@ -17,6 +17,7 @@ import numpy as np
 
 from fsi.build.case import Case
 from fsi.config import GuardLimits, RunControl, WallTreatment
+from fsi.sph.ghost_list import GhostList
 from fsi.sph.guards import (SimulationBlowUp, check_bodies, check_state, check_time_step, container_table,
                             exclude_out_of_band_fluid, fluid_inside_walls, needs_attention, remove_escaped_fluid)
 from fsi.sph.integrators import make_integrator
@@ -32,7 +33,7 @@ from fsi.sph.particles import ParticleState
 from fsi.sph.periodic import PeriodicImages, bodies_near_faces, wrap_fluid
 from fsi.sph.open_boundary import OpenBoundaries
 from fsi.build.preflight import check_case
-from fsi.sph.rates import FluidRates, Rates
+from fsi.sph.rates import PAIR_LIST_SKIN, FluidRates, Rates
 from fsi.sph.terms.damping import apply_damping
 from fsi.sph.terms.mdbc import apply_mdbc
 from fsi.sph.terms.shepard import apply_shepard
@@ -105,6 +106,15 @@ class Simulation:
             if case.open_boundaries else None
         # no pair list across a period: the images are made anew at every evaluation
         self.fluid_rates = FluidRates(self.parameters, pair_list=not case.periodic)
+        #: the fluid around the fixed walls' mDBC ghost nodes (fsi.sph.ghost_list), with the skin
+        #: whose crossing re-sorts the state (half the pair list's), so that it is built at each
+        #: re-sort and not between; none across a period, where the images are made anew, nor
+        #: with open boundaries, whose buffer particles turn into fluid between builds
+        self.ghost_list = GhostList(self.parameters.support_radius_m,
+                                    0.5 * PAIR_LIST_SKIN * self.parameters.support_radius_m,
+                                    self.parameters.smoothing_length_m) \
+            if self.parameters.wall_treatment is WallTreatment.MDBC and not case.periodic \
+            and not case.open_boundaries else None
         self.integrator = make_integrator(self.parameters)
         self.time_s = 0.0
         self.step_count = 0
@@ -215,8 +225,7 @@ class Simulation:
             self._timed("open_boundaries", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
                         self.parameters.dim, time_s)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
-            self._timed("fluid_forces", apply_mdbc, seen, self.cells, self.fluid_rates.constants, self.parameters.dim,
-                        self.parameters.mdbc_slip)
+            self._timed("fluid_forces", self._fit_walls, seen, seen is state)
             if seen is not state:                # the walls' extrapolated values, on the state and the images
                 self.periodic.copy_back(seen, state, ("density", "velocity"))
                 self.periodic.refresh(seen, state.count)
@@ -224,6 +233,13 @@ class Simulation:
                             self.coupling.particle_contact)
         self.rates = rates if seen is state else rates.head(state.count)
         return self.rates
+
+    def _fit_walls(self, seen: ParticleState, own: bool) -> None:
+        """mDBC's wall values on `seen`, with the ghost list where `seen` is
+        the state itself (own), not periodic images."""
+        ghost_rows = self.ghost_list.update(seen, self.cells) if self.ghost_list is not None and own else None
+        apply_mdbc(seen, self.cells, self.fluid_rates.constants, self.parameters.dim, self.parameters.mdbc_slip,
+                   ghost_rows)
 
     def _absorb(self, time_s: float, dt: float) -> None:
         """Each absorbing paddle reads the elevation in front of its face

@@ -21,11 +21,36 @@ def test_ghost_nodes_mirror_through_the_wall_surface():
     s = case.state
     wall = s.kind == ParticleKind.FIXED_BOUNDARY
     ghosts = s.position[wall] + s.ghost_offset[wall]
-    # every ghost lies inside the fluid box, at the same distance from the wall as its particle
-    assert np.all((ghosts[:, 0] > 0) & (ghosts[:, 0] < 1) & (ghosts[:, 2] > 0))
+    # every ghost lies inside the tank or above its walls' crest, at the same distance from the wall as its particle
+    assert np.all(((ghosts[:, 0] > 0) & (ghosts[:, 0] < 1) & (ghosts[:, 2] > 0)) | (ghosts[:, 2] > 1.2))
     floor = wall & (s.position[:, 0] > 0) & (s.position[:, 0] < 1)
     np.testing.assert_allclose(s.position[floor, 2] + s.ghost_offset[floor, 2], -s.position[floor, 2])
     np.testing.assert_allclose(s.ghost_offset[s.fluid], 0.0)
+
+
+def test_a_tanks_crest_is_a_surface_its_top_rows_mirror_up_through():
+    """Water that overtops a wall rests on its crest: the wall particles
+    nearer the crest than the tank's inside mirror up through it (without,
+    water sank into the far wall's crest in dambreak_box3d, free slip); the
+    inner layer's top particle, as near both, through the edge."""
+    dp = 0.1
+    p = SPHParameters(dim=2, particle_spacing_m=dp, sound_speed_m_s=20.0, wall_treatment="mdbc")
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (1, 0, 0.5)).add_tank((0, 0, 0), (1, 0, 1.2)).build("t")
+    s = case.state
+    right = (s.kind == ParticleKind.FIXED_BOUNDARY) & (s.position[:, 0] > 1) & (s.position[:, 2] > 0)
+    position, ghost = s.position[right], s.ghost_offset[right] / dp
+    depth_in = (position[:, 0] - 1) / dp                        # 0.5, 1.5, ...
+    depth_down = (1.2 - position[:, 2]) / dp                    # 0.5 ..
+    up = depth_down < depth_in - 1e-6
+    np.testing.assert_allclose(ghost[up], np.c_[np.zeros(up.sum()), np.zeros(up.sum()), 2 * depth_down[up]],
+                               atol=1e-9)
+    inward = depth_in < depth_down - 1e-6
+    np.testing.assert_allclose(ghost[inward, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(ghost[inward, 0], -2 * depth_in[inward], atol=1e-9)
+    top_inner = np.argmin(np.abs(depth_in - 0.5) + np.abs(depth_down - 0.5))
+    np.testing.assert_allclose(ghost[top_inner], [-1.0, 0.0, 1.0], atol=1e-9)
+    layers = p.wall_layers
+    assert up.sum() == layers * (layers - 1) // 2 and inward.sum() > 20     # the crest's rows: (L-1) + ... + 1
 
 
 def test_a_3d_tanks_vertex_corners_are_plain_dbc_and_its_edges_and_faces_mirror():
@@ -42,8 +67,11 @@ def test_a_3d_tanks_vertex_corners_are_plain_dbc_and_its_edges_and_faces_mirror(
     layers = p.wall_layers
     assert vertex.sum() == 4 * layers ** 3           # the floor's four corners (the tank is open on top)
     np.testing.assert_array_equal(s.ghost_offset[vertex], 0.0)
-    assert np.all(np.count_nonzero(s.ghost_offset[edge], axis=1) == 2)
-    assert np.all(np.count_nonzero(s.ghost_offset[face], axis=1) == 1)
+    below_crest = s.position[:, 2] < 0.6 - 1.5 * layers * dp      # nearer the tank's inside than its crest
+    assert np.all(np.count_nonzero(s.ghost_offset[edge & below_crest], axis=1) == 2)
+    assert np.all(np.count_nonzero(s.ghost_offset[face & below_crest], axis=1) == 1)
+    # by the crest, up through it (or through the crest's edge with the inside)
+    assert np.all(s.ghost_offset[wall & ~below_crest & (s.position[:, 2] > 0), 2] >= 0.0)
 
 
 @pytest.mark.parametrize("dim", [2, 3])

@@ -116,3 +116,32 @@ def test_without_the_no_penetration_correction_the_same_run_leaks():
     record = DamBreakBox3D(wall_treatment="mdbc", mdbc_slip="free_slip", mdbc_no_penetration=False).run(
         dp=0.05, end_time_s=0.6)
     assert record.leaked_fluid > 0
+
+
+class _Seen:
+    """What the crest recorder reads of a simulation: its state and time."""
+
+    def __init__(self, state):
+        self.state, self.time_s = state, 0.0
+
+
+def test_fluid_removed_after_crossing_the_crest_is_overtopping_and_any_other_escaped():
+    """dambreak_box3d tells water that spilled over the walls' crest (and
+    then left the domain outside the tank) from fluid lost any other way."""
+    from fsi.validation.dambreak_box3d import CrestRecorder
+    from fsi.sph.particles import ParticleState
+    tank = np.array([1.6, 0.67, 0.4])
+    dp = 0.05
+    # three fluid particles: inside the tank, on the far wall's crest, inside the tank again
+    position = np.array([[0.5, 0.3, 0.1], [1.65, 0.3, 0.41], [0.8, 0.3, 0.1]])
+    state = ParticleState.from_arrays(position, np.zeros((3, 3)), 1000.0, 1.0, ParticleKind.FLUID)
+    recorder = CrestRecorder(lambda simulation: {}, interval_s=0.01, tank_m=tank, dp=dp)
+    recorder(_Seen(state))
+    assert recorder.removed_over_crest() == 0
+    # the one on the crest and the second one inside go (both out of the domain)
+    state.keep(np.array([True, False, False]))
+    recorder(_Seen(state))
+    assert recorder.removed_over_crest() == 1
+    restored = CrestRecorder(lambda simulation: {}, interval_s=0.01, tank_m=tank, dp=dp)
+    restored.restore_state(recorder.checkpoint_state())
+    assert restored.removed_over_crest() == 1

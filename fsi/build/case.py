@@ -18,7 +18,7 @@ import numpy as np
 
 from fsi.bodies.types import BodyState, DegreesOfFreedom, MassProperties, RigidBodySpec
 from fsi.build.boxes import WHOLE_TOLERANCE, FluidBlock, cells_that_fit, filled_box, lattice
-from fsi.build.ghosts import SolidOccupancy, unburied_box_ghosts, unburied_ghosts
+from fsi.build.ghosts import SolidOccupancy, tank_ghosts_with_crest, unburied_box_ghosts, unburied_ghosts
 from fsi.config import ConfigError, DomainBounds, SPHParameters, WallTreatment
 from fsi.sph.guards import Container, points_in_walls
 from fsi.bodies.motion import PrescribedMotion
@@ -156,6 +156,7 @@ class CaseBuilder:
         # the vertex, the fluid particle in each bottom corner of the rising-block
         # tank sank into the floor at t = 0.09 s; with DBC there none leaks
         ghost[np.count_nonzero(ghost, axis=1) == 3] = 0.0
+        ghost = tank_ghosts_with_crest(wall, ghost, inner_upper[2], self.dp)
         self._chunks.append(_Chunk(wall, ParticleKind.FIXED_BOUNDARY, NO_GROUP, ghost))
         self._containers.append(Container(inner_lower.copy(), inner_upper.copy(), thickness))
         # the same walls as convex slabs, for the rigid-body backends' contact

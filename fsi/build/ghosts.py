@@ -120,3 +120,27 @@ def unburied_ghosts(ghost: np.ndarray, points: np.ndarray, occupancy: SolidOccup
     ghost = ghost.copy()
     ghost[buried] = 0.0
     return ghost
+
+
+def tank_ghosts_with_crest(wall: np.ndarray, ghost: np.ndarray, crest: float, dp: float) -> np.ndarray:
+    """A tank's ghost offsets (M, 3) [m] with its walls' crest as a face:
+    water that overtops a wall rests on the crest, and with every particle
+    mirrored into the tank nothing there read it (measured: dambreak_box3d,
+    free slip, 10 particles sank into the far wall's crest at t 0.99-1.03 s,
+    every one of that run's leaks). A wall particle nearer the crest (height
+    `crest` [m]) than the tank's inner surface mirrors up through it; one as
+    near both, off a single inner face, mirrors through the edge they make,
+    as a tank's corner particles do; a particle on the tank's vertical edge
+    keeps its corner ghost."""
+    to_crest = crest - wall[:, 2]
+    to_inside = 0.5 * np.linalg.norm(ghost, axis=1)
+    tie = 1e-6 * dp
+    has_ghost = to_inside > 0.0
+    up = np.zeros_like(ghost)
+    up[:, 2] = 2.0 * to_crest
+    ghost = ghost.copy()
+    nearer_crest = has_ghost & (to_crest < to_inside - tie)
+    ghost[nearer_crest] = up[nearer_crest]
+    edge = has_ghost & (np.abs(to_crest - to_inside) <= tie) & (np.count_nonzero(ghost, axis=1) == 1)
+    ghost[edge] += up[edge]
+    return ghost

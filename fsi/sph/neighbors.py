@@ -79,7 +79,7 @@ class CellList:
         # no kinds: every particle counts as fluid
         _counting_sort(cell_of, kind if kind is not None else _NO_KINDS, cell_start, order, fluid_count)
         wet = storage.take("wet", ncells, np.bool_)
-        _mark_wet_cells(fluid_count, shape, reach, wet, storage.take("wet_along_x", ncells, np.bool_),
+        mark_cells_near(fluid_count, shape, reach, wet, storage.take("wet_along_x", ncells, np.bool_),
                         storage.take("wet_along_y", ncells, np.bool_))
         return cls(lower, float(cell_size), int(reach), shape, cell_start, order, cell_of, fluid_count, wet)
 
@@ -184,15 +184,16 @@ def cells_wet_within(cells: "CellList", reach: int) -> np.ndarray:
         return cells.wet
     ncells = len(cells.fluid_count)
     wet = np.zeros(ncells, dtype=np.bool_)
-    _mark_wet_cells(cells.fluid_count, cells.shape, reach, wet, np.zeros(ncells, dtype=np.bool_),
+    mark_cells_near(cells.fluid_count, cells.shape, reach, wet, np.zeros(ncells, dtype=np.bool_),
                     np.zeros(ncells, dtype=np.bool_))
     return wet
 
 
 @njit(cache=True, parallel=True)
-def _mark_wet_cells(fluid_count, shape, reach, wet, along_x, along_y):
+def mark_cells_near(fluid_count, shape, reach, wet, along_x, along_y):
     """wet[c]: whether a cell of the block of cells within `reach` of c (cut
-    to the grid) holds fluid. The block's "any" is taken one axis at a time,
+    to the grid) holds fluid (or whatever fluid_count counts: the
+    no-penetration pass gives it the first wall layer's particles). The block's "any" is taken one axis at a time,
     each as a count over a window sliding along the axis (a few operations a
     cell, where asking each dry boundary particle's own block, 125 cells in
     3D, took 5 % of the 3D step)."""
@@ -317,11 +318,22 @@ def offset_in_cell(x, y, z, origin, inverse_cell_size, shape, cell):
 def clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy, dz, reach, radius_cells):
     """row_range, cut to the cells of the row that a sphere of radius_cells
     (in cell edges) about a point at offset_* in `cell` (offset_in_cell)
-    reaches: the row's cells lie gap_y and gap_z away from the point, so only
-    the point's x +- sqrt(radius^2 - gap_y^2 - gap_z^2) can hold a neighbour.
-    In 3D cells of h this leaves about two thirds of the candidates of whole
-    rows (fewer distance tests beyond the support); an empty range where the
-    row lies beyond the radius."""
+    reaches (clipped_row_cells). In 3D cells of h this leaves about two
+    thirds of the candidates of whole rows (fewer distance tests beyond the
+    support); an empty range where the row lies beyond the radius."""
+    first, stop = clipped_row_cells(shape, cell, offset_x, offset_y, offset_z, dy, dz, reach, radius_cells)
+    if first >= stop:
+        return 0, 0
+    return cell_start[first], cell_start[stop]
+
+
+@njit(cache=True, inline="always")
+def clipped_row_cells(shape, cell, offset_x, offset_y, offset_z, dy, dz, reach, radius_cells):
+    """The linear indices first..stop-1 of the cells of row (dy, dz) around
+    `cell` that a sphere of radius_cells (in cell edges) about a point at
+    offset_* in `cell` reaches: the row's cells lie gap_y and gap_z away from
+    the point, so only the point's x +- sqrt(radius^2 - gap_y^2 - gap_z^2)
+    can hold a neighbour; (0, 0) where none does or the row is off the grid."""
     gap_y = max(dy - offset_y, offset_y - dy - 1.0, 0.0)
     gap_z = max(dz - offset_z, offset_z - dz - 1.0, 0.0)
     radius = radius_cells * (1.0 + 1e-9)          # a margin for the rounding of the offsets
@@ -331,7 +343,49 @@ def clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy,
     half_width = math.sqrt(rest)
     low = max(int(math.floor(offset_x - half_width)), -reach)
     high = min(int(math.floor(offset_x + half_width)), reach)
-    return cells_range(cell_start, shape, cell, dy, dz, low, high)
+    nx = shape[0]
+    ny = shape[1]
+    ix = cell % nx
+    jy = (cell // nx) % ny + dy
+    jz = cell // (nx * ny) + dz
+    first_x = max(ix + low, 0)
+    last_x = min(ix + high, nx - 1)
+    if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2] or first_x > last_x:
+        return 0, 0
+    row = nx * (jy + ny * jz)
+    return row + first_x, row + last_x + 1
+
+
+@njit(cache=True)
+def fluid_near_point(x, y, z, radius, reach, position, kind, grid, fluid_count, found, first, fill):
+    """How many fluid particles lie within radius [m] of the point (x, y, z),
+    from the cells within `reach` of its own on `grid` (fsi.sph.groups.
+    GridArrays) that hold fluid (fluid_count (cells,), CellList's), in the
+    grid's order; with fill, their indices go to found[first:]."""
+    cell = cell_containing(x, y, z, grid.origin, grid.cell_size, grid.shape)
+    inverse_cell_size = 1.0 / grid.cell_size
+    offset_x, offset_y, offset_z = offset_in_cell(x, y, z, grid.origin, inverse_cell_size, grid.shape, cell)
+    radius2 = radius * radius
+    count = 0
+    for row in range(row_count(grid.shape, reach)):
+        dy, dz = row_offsets(row, grid.shape, reach)
+        low, stop = clipped_row_cells(grid.shape, cell, offset_x, offset_y, offset_z, dy, dz, reach,
+                                      radius * inverse_cell_size)
+        for c in range(low, stop):
+            if fluid_count[c] == 0:          # a cell of wall alone: half the support of a node by a wall
+                continue
+            for n in range(grid.cell_start[c], grid.cell_start[c + 1]):
+                a = grid.order[n]
+                if kind[a] != 0:             # not fluid (kind 0)
+                    continue
+                rx = position[a, 0] - x
+                ry = position[a, 1] - y
+                rz = position[a, 2] - z
+                if rx * rx + ry * ry + rz * rz < radius2:
+                    if fill:
+                        found[first + count] = a
+                    count += 1
+    return count
 
 
 @njit(cache=True, inline="always")

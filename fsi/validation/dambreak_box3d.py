@@ -6,9 +6,16 @@ wall and the wave back. At dp 0.017 m the column is about 18 particles deep.
 
 This is a check of the walls, not a comparison with an experiment: passed
 when no fluid is ever found inside the tank's walls or the box (`leaked`,
-fsi.sph.guards) and none leaves the domain (`removed_fluid`), with DBC or
-mDBC (`fsi validate dambreak_box3d --wall mdbc --mdbc-slip free_slip`).
-The force on the box and the water's height over the floor are reported.
+fsi.sph.guards) and none leaves the domain but over the walls' crest
+(`escaped_fluid`), with DBC or mDBC (`fsi validate dambreak_box3d --wall
+mdbc --mdbc-slip free_slip`). The tank is open and as high as
+CaseDambreak's, 0.4 m: the run-up on the far wall can spill water over its
+crest, which then falls outside the tank and leaves the domain; that is
+overtopping, not a leak, and is reported as `overtopped_fluid` (the removed
+particles seen on or past the crest). Fluid cannot cross a wall without
+being found in it: the guard looks every step, and a wall four particles
+thick takes many steps to cross. The force on the box and the water's
+height over the floor are reported.
 """
 from __future__ import annotations
 
@@ -70,6 +77,7 @@ class DamBreakBox3D(ValidationCase):
     def recorder(self, case: Case) -> Recorder:
         load = StructureLoad("box_load", "box")
         dp = case.parameters.particle_spacing_m
+        tank = np.asarray(self.config.tank_m, dtype=float)
 
         def measure(simulation):
             state = simulation.state
@@ -81,18 +89,22 @@ class DamBreakBox3D(ValidationCase):
                 & (state.position[:, 1] > y0) & (state.position[:, 1] < y0 + self.config.box_size_m[1])
             height = float(state.position[strip, 2].max()) + 0.5 * dp if strip.any() else 0.0
             return {"box_force_x_n": float(force[0]), "front_height_m": height}
-        return Recorder(measure, interval_s=0.005)
+        return CrestRecorder(measure, interval_s=0.005, tank_m=tank, dp=dp)
 
     def judge(self, record: RunRecord) -> Verdict:
         summary, recorder = record.summary, record.recorder
         force = recorder.column("box_force_x_n")
         force = force[np.isfinite(force)]          # the sample at t = 0 has no rates yet
-        metrics = {"leaked": summary.leaked_fluid, "removed_fluid": summary.removed_fluid,
+        overtopped = recorder.removed_over_crest()
+        escaped = max(summary.removed_fluid - overtopped, 0)
+        metrics = {"leaked": summary.leaked_fluid, "escaped_fluid": escaped, "removed_fluid": summary.removed_fluid,
+                   "overtopped_fluid": overtopped,
                    "peak_box_force_x_n": float(force.max()) if len(force) else float("nan"),
                    "peak_front_height_m": float(recorder.column("front_height_m").max())}
-        reference = {"leaked": "0", "removed_fluid": "0", "peak_box_force_x_n": "reported",
+        reference = {"leaked": "0", "escaped_fluid": "0", "removed_fluid": "reported",
+                     "overtopped_fluid": "reported", "peak_box_force_x_n": "reported",
                      "peak_front_height_m": "reported"}
-        return Verdict(metrics, reference, summary.leaked_fluid == 0 and summary.removed_fluid == 0)
+        return Verdict(metrics, reference, summary.leaked_fluid == 0 and escaped == 0)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
@@ -109,3 +121,45 @@ class DamBreakBox3D(ValidationCase):
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
+
+
+class CrestRecorder(Recorder):
+    """The case's series, and which fluid particles were ever seen on or
+    past the tank walls' crest (horizontally outside the tank's inside, at
+    most half a spacing below the crest), which were there at the start and
+    which are there now, looked at every step, so that the removed ones that
+    overtopped are told from any other."""
+
+    def __init__(self, measure, interval_s: float, tank_m: np.ndarray, dp: float):
+        """tank_m: the inside's extent (3,) [m] from the origin."""
+        super().__init__(measure, interval_s)
+        self.tank_m, self.dp = tank_m, dp
+        self.initial: set[int] = set()
+        self.present: set[int] = set()
+        self.over_crest: set[int] = set()
+
+    def __call__(self, simulation) -> None:
+        state = simulation.state
+        fluid = state.fluid
+        position, identity = state.position[fluid], state.identity[fluid]
+        outside = np.any((position[:, :2] < 0.0) | (position[:, :2] > self.tank_m[:2]), axis=1)
+        on_crest = outside & (position[:, 2] > self.tank_m[2] - 0.5 * self.dp)
+        self.over_crest.update(identity[on_crest].tolist())
+        if not self.initial:
+            self.initial = set(identity.tolist())
+        if len(identity) != len(self.present) or not self.present:
+            self.present = set(identity.tolist())
+        super().__call__(simulation)
+
+    def removed_over_crest(self) -> int:
+        """How many of the fluid particles gone by now had been on or past the crest."""
+        return len((self.initial - self.present) & self.over_crest)
+
+    def checkpoint_state(self) -> dict:
+        return {**super().checkpoint_state(), "initial": sorted(self.initial), "present": sorted(self.present),
+                "over_crest": sorted(self.over_crest)}
+
+    def restore_state(self, state: dict) -> None:
+        super().restore_state(state)
+        self.initial, self.present = set(state["initial"]), set(state["present"])
+        self.over_crest = set(state["over_crest"])

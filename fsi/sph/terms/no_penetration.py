@@ -50,9 +50,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
-from fsi.sph.neighbors import clipped_row_range, offset_in_cell, row_count, row_offsets
+from fsi.sph.neighbors import clipped_row_range, mark_cells_near, offset_in_cell, row_count, row_offsets
 from fsi.sph.particles import ParticleKind
 
 FLUID = int(ParticleKind.FLUID)
@@ -77,10 +78,46 @@ COLUMNS = 7
 
 
 @njit(cache=True)
-def _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out):
-    """Row a of the constraint (module docstring) into out[a]."""
-    cell_start, order, cell_of, origin, cell_size, shape, reach = (grid.cell_start, grid.order, grid.cell_of,
-                                                                   grid.origin, grid.cell_size, grid.shape, grid.reach)
+def _first_layer_grid(kind, ghost_offset, cell_of, cell_count, first_layer2):
+    """The first-layer wall particles (fixed or moving, ghost offset
+    shorter than FIRST_LAYER_DP) sorted by the grid's cells: starts
+    (cell_count + 1,) int32 and members (M,) int32, the particles of cell c
+    being members[starts[c]:starts[c + 1]], and counts (cell_count,) int32.
+    A fluid particle's scan visits these alone, not the fluid and the deeper
+    layers around it."""
+    n = kind.shape[0]
+    starts = np.zeros(cell_count + 1, dtype=np.int32)
+    member = np.zeros(n, dtype=np.bool_)
+    total = 0
+    for k in range(n):
+        if kind[k] != FIXED and kind[k] != MOVING:     # walls only: not a buffer, not a free body
+            continue
+        g2 = ghost_offset[k, 0] ** 2 + ghost_offset[k, 1] ** 2 + ghost_offset[k, 2] ** 2
+        if g2 == 0.0 or g2 >= first_layer2:
+            continue
+        member[k] = True
+        starts[cell_of[k] + 1] += 1
+        total += 1
+    for c in range(cell_count):
+        starts[c + 1] += starts[c]
+    members = np.empty(total, dtype=np.int32)
+    counts = starts[1:].copy()
+    cursor = starts[:-1].copy()
+    for k in range(n):
+        if member[k]:
+            members[cursor[cell_of[k]]] = k
+            cursor[cell_of[k]] += 1
+    for c in range(cell_count):
+        counts[c] -= starts[c]
+    return starts, members, counts
+
+
+@njit(cache=True)
+def _constrain_one(a, position, velocity, kind, ghost_offset, grid, starts, members, reach, dp, out):
+    """Row a of the constraint (module docstring) into out[a]; starts,
+    members: _first_layer_grid; reach: the cells on each side within
+    REACH_DP."""
+    cell_of, origin, cell_size, shape = grid.cell_of, grid.origin, grid.cell_size, grid.shape
     for c in range(COLUMNS):
         out[a, c] = 0.0
     xa = position[a, 0]
@@ -89,7 +126,6 @@ def _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out):
     inverse_cell_size = 1.0 / cell_size
     radius = REACH_DP * dp
     radius2 = radius * radius
-    first_layer2 = (FIRST_LAYER_DP * dp) ** 2
     cell = cell_of[a]
     offset_x, offset_y, offset_z = offset_in_cell(xa, ya, za, origin, inverse_cell_size, shape, cell)
     count = 0
@@ -101,18 +137,14 @@ def _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out):
     wz = 0.0
     for row in range(row_count(shape, reach)):
         dy, dz = row_offsets(row, shape, reach)
-        start, end = clipped_row_range(cell_start, shape, cell, offset_x, offset_y, offset_z, dy, dz, reach,
+        start, end = clipped_row_range(starts, shape, cell, offset_x, offset_y, offset_z, dy, dz, reach,
                                        radius * inverse_cell_size)
         for n in range(start, end):
-            k = order[n]
-            if kind[k] != FIXED and kind[k] != MOVING:      # walls only: not a buffer, not a free body
-                continue
+            k = members[n]
             gx = ghost_offset[k, 0]
             gy = ghost_offset[k, 1]
             gz = ghost_offset[k, 2]
             g2 = gx * gx + gy * gy + gz * gz
-            if g2 == 0.0 or g2 >= first_layer2:
-                continue
             rx = xa - position[k, 0]
             ry = ya - position[k, 1]
             rz = za - position[k, 2]
@@ -162,20 +194,36 @@ def _keep_larger(signed_factor, factor, normal_component):
     return candidate if normal_component > 0.0 else -candidate
 
 
-@njit(cache=True, parallel=True)
-def fill_no_penetration(particles, ghost_offset, grid, dp, out):
+def fill_no_penetration(particles, ghost_offset, grid, dp: float, out) -> None:
     """out (N, 7) float32: per fluid particle the factor of each axis (0..1),
     signed as the walls' normal out of them (3), the largest of them, and the
     walls' velocity [m/s] (3) of the constraint; zero rows where none
     applies and for boundary particles. ghost_offset (N, 3) m; particles,
-    grid: fsi.sph.groups."""
-    position, velocity, kind = particles.position, particles.velocity, particles.kind
+    grid: fsi.sph.groups (the grid in its own cell order). A fluid particle
+    with no first-layer wall particle in the cells around its own is
+    skipped at one look-up: scanned, the fluid far from the walls took a
+    fifth of a DBC step on dambreak3d (medium, 2 threads)."""
+    cell_count = grid.cell_start.shape[0] - 1
+    starts, members, counts = _first_layer_grid(particles.kind, ghost_offset, grid.cell_of, cell_count,
+                                                (FIRST_LAYER_DP * dp) ** 2)
+    reach = min(max(1, math.ceil(REACH_DP * dp / grid.cell_size)), int(grid.reach))
+    near = np.empty(cell_count, dtype=np.bool_)
+    mark_cells_near(counts, grid.shape, reach, near, np.empty(cell_count, dtype=np.bool_),
+                    np.empty(cell_count, dtype=np.bool_))
+    _fill_rows(particles, ghost_offset, grid, starts, members, near, reach, dp, out)
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(particles, ghost_offset, grid, starts, members, near, reach, dp, out):
+    """fill_no_penetration's rows; near (cells,) bool: a first-layer wall
+    particle within `reach` cells."""
+    position, velocity, kind, cell_of = particles.position, particles.velocity, particles.kind, grid.cell_of
     for a in prange(position.shape[0]):
-        if kind[a] != FLUID:
+        if kind[a] != FLUID or not near[cell_of[a]]:
             for c in range(COLUMNS):
                 out[a, c] = 0.0
             continue
-        _constrain_one(a, position, velocity, kind, ghost_offset, grid, dp, out)
+        _constrain_one(a, position, velocity, kind, ghost_offset, grid, starts, members, reach, dp, out)
 
 
 # Numba's cache of a caller is keyed on the caller's own file: the integrators inline this, so after

@@ -1,0 +1,113 @@
+"""The fluid around each fixed wall particle's mDBC ghost node, found once
+within support + skin and reused while no fluid particle has moved more
+than the skin since (a fixed wall's ghost nodes do not move, so only the
+fluid closes the gap): the ghost-node fit (fsi.sph.terms.mdbc) then visits
+a list instead of scanning the cells around the node. On dambreak3d (medium,
+2 threads) the scan was most of the fit, and the fit most of what mDBC adds
+to a DBC step: fitting from the node's cells took 53-77 ms a step, scanning
+them alone 37-52 ms, where DBC's whole step took 140-160 ms.
+
+Each row holds the particle indices in rising order, so that the fit sums
+its fluid in the same order whenever the list was built: a run continued
+from a checkpoint (which builds it anew) sums as the uninterrupted run did.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from fsi.sph.groups import GridArrays, ListedPairs
+from fsi.sph.neighbors import CellList, cell_containing, cells_wet_within, fluid_near_point
+from fsi.sph.pair_list import largest_displacement
+from fsi.sph.particles import ParticleKind, ParticleState
+
+FIXED = int(ParticleKind.FIXED_BOUNDARY)
+#: a particle whose row is not listed (not a fixed wall particle with a ghost node within the
+#: support's depth): the fit scans its node's cells
+NOT_LISTED = -1
+
+
+class GhostList:
+    """partners   (P,) int32, the rows one after another: row k,
+                  partners[row_start[k]:row_start[k] + counts[k]], holds the
+                  indices of the fluid particles within support + skin of
+                  particle k's ghost node, rising
+    row_start  (N + 1,) int64, where each row begins
+    counts     (N,) int32, each row's length; NOT_LISTED for a particle
+               that is not a fixed wall particle with a ghost node within
+               2h of its depth below the surface
+    position_at_build (N, 3) m, the positions it was built from
+    """
+
+    def __init__(self, support_m: float, skin_m: float, smoothing_length_m: float):
+        if not skin_m > 0.0:
+            raise ValueError(f"a ghost list needs a positive skin, got {skin_m!r} m")
+        self.support_m, self.skin_m, self.smoothing_length_m = support_m, skin_m, smoothing_length_m
+        self.partners = np.zeros(0, dtype=np.int32)
+        self.row_start = np.zeros(1, dtype=np.int64)
+        self.counts = np.zeros(0, dtype=np.int32)
+        self.position_at_build = np.zeros((0, 3))
+        self.builds = 0
+        self._built_for: tuple | None = None
+
+    def stale(self, state: ParticleState) -> bool:
+        """No list of `state`'s rows as they are numbered now, or a particle
+        moved more than the skin since the build."""
+        if not state.same_rows(self._built_for):
+            return True
+        return largest_displacement(state.position, self.position_at_build) > self.skin_m
+
+    def update(self, state: ParticleState, cells: CellList) -> ListedPairs:
+        """The rows for `state` on `cells` (its grid), built anew where stale."""
+        if self.stale(state):
+            self.build(state, cells)
+        return ListedPairs(self.partners, self.row_start, self.counts)
+
+    def build(self, state: ParticleState, cells: CellList) -> None:
+        n = state.count
+        radius = self.support_m + self.skin_m
+        reach = int(np.ceil(radius / cells.cell_size - 1e-9))
+        if len(self.counts) != n:
+            self.counts = np.zeros(n, dtype=np.int32)
+            self.row_start = np.zeros(n + 1, dtype=np.int64)
+        arguments = (state.position, state.kind, state.ghost_offset, GridArrays.of(cells), reach, radius,
+                     cells.fluid_count, cells_wet_within(cells, reach), self.smoothing_length_m)
+        fill_ghost_rows(*arguments, self.row_start, self.partners, self.counts, False)
+        self.row_start[0] = 0
+        np.cumsum(np.maximum(self.counts, 0), out=self.row_start[1:])
+        total = int(self.row_start[-1])
+        if total > len(self.partners):
+            self.partners = np.zeros(int(total * 1.25) + 1, dtype=np.int32)
+        fill_ghost_rows(*arguments, self.row_start, self.partners, self.counts, True)
+        self.position_at_build = state.position.copy()
+        self._built_for = state.rows_mark()
+        self.builds += 1
+
+
+@njit(cache=True, parallel=True)
+def fill_ghost_rows(position, kind, ghost_offset, grid, reach, radius, fluid_count, wet, h, row_start, partners,
+                    counts, fill):
+    """counts of GhostList's rows (fill False), or the rows themselves at
+    row_start (fill True), sorted; a node whose cell has no fluid within
+    `reach` cells has an empty row and scans nothing. grid:
+    fsi.sph.groups.GridArrays."""
+    for k in prange(position.shape[0]):
+        gx = ghost_offset[k, 0]
+        gy = ghost_offset[k, 1]
+        gz = ghost_offset[k, 2]
+        g2 = gx * gx + gy * gy + gz * gz
+        # the fit's own test (fsi.sph.terms.mdbc._needs_fit): deeper than the support, no fit
+        if kind[k] != FIXED or g2 == 0.0 or g2 >= 16.0 * h * h:
+            counts[k] = NOT_LISTED
+            continue
+        x = position[k, 0] + gx
+        y = position[k, 1] + gy
+        z = position[k, 2] + gz
+        found = 0
+        if wet[cell_containing(x, y, z, grid.origin, grid.cell_size, grid.shape)]:
+            first = row_start[k]
+            found = fluid_near_point(x, y, z, radius, reach, position, kind, grid, fluid_count, partners, first,
+                                     fill)
+            if fill and found > 1:
+                partners[first:first + found].sort()
+        counts[k] = found
