@@ -64,6 +64,31 @@ def test_a_continued_run_equals_the_uninterrupted_one_bit_for_bit_on_the_builtin
     assert body_a.position_m[2] < 0.1 - 0.02
 
 
+def test_a_continued_mdbc_run_equals_the_uninterrupted_one_bit_for_bit(tmp_path):
+    """The continued run builds its ghost list (fsi.sph.ghost_list) at once,
+    where the uninterrupted run goes on with one built earlier from other
+    positions: the same state, bit for bit."""
+    def dam_break():
+        p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0, wall_treatment="mdbc",
+                          mdbc_slip="free_slip")
+        return CaseBuilder(p).add_fluid_block((0, 0, 0), (0.4, 0, 0.3)).add_tank((0, 0, 0), (1.2, 0, 0.6)).build("d")
+    whole = Simulation(dam_break())
+    for _ in range(400):
+        whole.step()
+    first = Simulation(dam_break())
+    for _ in range(177):
+        first.step()
+    checkpoint.save(tmp_path / checkpoint.FILE_NAME, first, {"name": "d"}, [])
+    continued = Simulation(dam_break())
+    checkpoint.restore(continued, checkpoint.load(tmp_path))
+    for _ in range(400 - 177):
+        continued.step()
+    assert whole.ghost_list.builds > 1          # the uninterrupted run's list was reused between builds
+    a, b = by_identity(whole.state), by_identity(continued.state)
+    for name in STATE_FIELDS:
+        assert np.array_equal(a[name], b[name]), name
+
+
 def test_a_continued_run_on_pybullet_stays_within_a_tenth_of_a_millimetre(tmp_path):
     # PyBullet is reset from each body's pose and velocity; its contact
     # solver's warm-start cache is not part of its public state, so the

@@ -101,15 +101,12 @@ def _first_layer_grid(kind, ghost_offset, cell_of, cell_count, first_layer2):
     for c in range(cell_count):
         starts[c + 1] += starts[c]
     members = np.empty(total, dtype=np.int32)
-    counts = starts[1:].copy()
     cursor = starts[:-1].copy()
     for k in range(n):
         if member[k]:
             members[cursor[cell_of[k]]] = k
             cursor[cell_of[k]] += 1
-    for c in range(cell_count):
-        counts[c] -= starts[c]
-    return starts, members, counts
+    return starts, members, starts[1:] - starts[:-1]
 
 
 @njit(cache=True)
