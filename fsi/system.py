@@ -225,7 +225,7 @@ class Simulation:
             self._timed("open_boundaries", self.open_boundaries.impose, seen, self.cells, self.fluid_rates.constants,
                         self.parameters.dim, time_s)
         if self.parameters.wall_treatment is WallTreatment.MDBC:
-            self._timed("fluid_forces", self._fit_walls, seen, seen is state)
+            self._timed("fluid_forces", self._fit_walls, seen)
             if seen is not state:                # the walls' extrapolated values, on the state and the images
                 self.periodic.copy_back(seen, state, ("density", "velocity"))
                 self.periodic.refresh(seen, state.count)
@@ -234,10 +234,10 @@ class Simulation:
         self.rates = rates if seen is state else rates.head(state.count)
         return self.rates
 
-    def _fit_walls(self, seen: ParticleState, own: bool) -> None:
-        """mDBC's wall values on `seen`, with the ghost list where `seen` is
-        the state itself (own), not periodic images."""
-        ghost_rows = self.ghost_list.update(seen, self.cells) if self.ghost_list is not None and own else None
+    def _fit_walls(self, seen: ParticleState) -> None:
+        """mDBC's wall values on `seen`, with the ghost list where the case
+        has one (never across a period, where `seen` holds images)."""
+        ghost_rows = self.ghost_list.update(seen, self.cells) if self.ghost_list is not None else None
         apply_mdbc(seen, self.cells, self.fluid_rates.constants, self.parameters.dim, self.parameters.mdbc_slip,
                    ghost_rows)
 

@@ -20,6 +20,7 @@ from fsi.sph.groups import GridArrays, ListedPairs
 from fsi.sph.neighbors import CellList, cell_containing, cells_wet_within, fluid_near_point
 from fsi.sph.pair_list import largest_displacement
 from fsi.sph.particles import ParticleKind, ParticleState
+from fsi.sph.terms.mdbc import deeper_than_support
 
 FIXED = int(ParticleKind.FIXED_BOUNDARY)
 #: a particle whose row is not listed (not a fixed wall particle with a ghost node within the
@@ -79,7 +80,9 @@ class GhostList:
         if total > len(self.partners):
             self.partners = np.zeros(int(total * 1.25) + 1, dtype=np.int32)
         fill_ghost_rows(*arguments, self.row_start, self.partners, self.counts, True)
-        self.position_at_build = state.position.copy()
+        if self.position_at_build.shape != state.position.shape:
+            self.position_at_build = np.empty_like(state.position)
+        self.position_at_build[:] = state.position
         self._built_for = state.rows_mark()
         self.builds += 1
 
@@ -95,9 +98,7 @@ def fill_ghost_rows(position, kind, ghost_offset, grid, reach, radius, fluid_cou
         gx = ghost_offset[k, 0]
         gy = ghost_offset[k, 1]
         gz = ghost_offset[k, 2]
-        g2 = gx * gx + gy * gy + gz * gz
-        # the fit's own test (fsi.sph.terms.mdbc._needs_fit): deeper than the support, no fit
-        if kind[k] != FIXED or g2 == 0.0 or g2 >= 16.0 * h * h:
+        if kind[k] != FIXED or (gx == 0.0 and gy == 0.0 and gz == 0.0) or deeper_than_support(gx, gy, gz, h):
             counts[k] = NOT_LISTED
             continue
         x = position[k, 0] + gx

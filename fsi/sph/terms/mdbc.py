@@ -150,6 +150,18 @@ def mdbc_boundary_density(particles, ghost_offset, grid, fluid_count, listed, co
                      (matrix, fitted, rhs, velocity_rhs, solved, ghost_velocity))
 
 
+# inlined by fsi.sph.ghost_list too, whose Numba cache does not see an edit here: touch that file
+@njit(cache=True, inline="always")
+def deeper_than_support(gx, gy, gz, h):
+    """Whether a boundary particle with ghost offset (gx, gy, gz) [m] lies
+    deeper than the support 2h below the wall's surface (half its offset):
+    then no fluid is within its support unless the fluid is inside the
+    surface, where the kernel at 2h weighs nothing, and it is not fitted
+    (the fourth of four layers in 3D at h = 1.73 dp: 3.5 dp deep, 2h =
+    3.46 dp)."""
+    return gx * gx + gy * gy + gz * gz >= 16.0 * h * h
+
+
 @njit(cache=True)
 def _needs_fit(k, particles, ghost_offset, grid, kernel, slip_mode):
     """Whether boundary particle k's ghost node can see fluid; where it cannot
@@ -168,11 +180,7 @@ def _needs_fit(k, particles, ghost_offset, grid, kernel, slip_mode):
     position = particles.position
     cell = cell_containing(position[k, 0] + gx, position[k, 1] + gy, position[k, 2] + gz, grid.origin,
                            grid.cell_size, grid.shape)
-    # a particle deeper than the support below the wall's surface (half its ghost offset) has no
-    # fluid within its support unless the fluid is inside the surface, where the kernel at 2h
-    # weighs nothing: the fourth of four layers in 3D at h = 1.73 dp (3.5 dp deep, 2h = 3.46 dp)
-    deeper_than_support = gx * gx + gy * gy + gz * gz >= 16.0 * h * h
-    if not deeper_than_support and grid.wet[cell]:
+    if not deeper_than_support(gx, gy, gz, h) and grid.wet[cell]:
         return True
     particles.density[k] = rho0
     if slip_mode != ZERO_MODE and (kind[k] == FIXED or kind[k] == BUFFER):
