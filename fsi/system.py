@@ -386,6 +386,23 @@ class Simulation:
         position = arrays["position_at_build_m"]
         self.fluid_rates.restore_pair_list(self.state, position, self.neighbour_grid(self.state, position=position))
 
+    def ghost_list_arrays(self) -> dict[str, np.ndarray]:
+        """What a checkpoint keeps of the mDBC ghost list (fsi.sph.ghost_list):
+        the positions it was built from, where it holds rows of the state."""
+        ghosts = self.ghost_list
+        if ghosts is None or ghosts.stale(self.state):
+            return {}
+        return {"position_at_build_m": ghosts.position_at_build}
+
+    def restore_ghost_list(self, arrays: dict[str, np.ndarray]) -> None:
+        """Rebuild the ghost list of ghost_list_arrays, so that each row holds
+        the fluid it held (the fit's vectorised sums group a row's terms by
+        their place in it); none where it kept none: built at the first step."""
+        if self.ghost_list is None or "position_at_build_m" not in arrays:
+            return
+        position = arrays["position_at_build_m"]
+        self.ghost_list.build(self.state, self.neighbour_grid(self.state, position=position), position)
+
     def restore_scalars(self, scalars: dict) -> None:
         for name in ("time_s", "step_count", "removed_fluid", "excluded_fluid", "initial_fluid", "last_dt",
                      "next_output_s"):

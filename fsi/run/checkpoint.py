@@ -97,7 +97,8 @@ def save(path: Path, simulation, run: dict, observer_states: list) -> None:
         for field_ in fields(simulation.state):
             particles.create_dataset(field_.name, data=getattr(simulation.state, field_.name))
         for name, arrays in (("bodies", _adapter_state(simulation)), ("coupling", simulation.coupling.save_state()),
-                             ("pair_list", simulation.pair_list_arrays())):
+                             ("pair_list", simulation.pair_list_arrays()),
+                             ("ghost_list", simulation.ghost_list_arrays())):
             group = f.create_group(name)
             for key, value in arrays.items():
                 group.create_dataset(key, data=value)
@@ -124,6 +125,7 @@ class Checkpoint:
     bodies: dict[str, np.ndarray]
     coupling: dict[str, np.ndarray]
     pair_list: dict[str, np.ndarray]
+    ghost_list: dict[str, np.ndarray]
     observer_states: list
     excluded_log: list
 
@@ -148,6 +150,7 @@ def load(run_dir: str | Path) -> Checkpoint:
                               coupling={k: v[...] for k, v in f["coupling"].items()},
                               # absent in a checkpoint of a case without a pair list: found anew
                               pair_list={k: v[...] for k, v in f["pair_list"].items()} if "pair_list" in f else {},
+                              ghost_list={k: v[...] for k, v in f["ghost_list"].items()} if "ghost_list" in f else {},
                               observer_states=pickle.loads(f["observers"][()].tobytes()),
                               excluded_log=pickle.loads(f["excluded_log"][()].tobytes()))
     except OSError as error:
@@ -168,5 +171,6 @@ def restore(simulation, checkpoint: Checkpoint, observers=()) -> None:
         adapter.load_state(bodies)
     simulation.coupling.load_state(checkpoint.coupling)
     simulation.restore_pair_list(checkpoint.pair_list)
+    simulation.restore_ghost_list(checkpoint.ghost_list)
     for observer, state in zip(observers, checkpoint.observer_states):
         observer.restore_state(state)

@@ -7,24 +7,32 @@ a list instead of scanning the cells around the node. On dambreak3d (medium,
 to a DBC step: fitting from the node's cells took 53-77 ms a step, scanning
 them alone 37-52 ms, where DBC's whole step took 140-160 ms.
 
-Each row holds the particle indices in rising order, so that the fit sums
-its fluid in the same order whenever the list was built: a run continued
-from a checkpoint (which builds it anew) sums as the uninterrupted run did.
+Each row holds the particle indices in rising order (the fit's reads of
+them go forwards through memory). A checkpoint keeps the positions the list
+was built from and a continued run builds it from them: the fit's
+vectorised sums group a row's terms by their place in the row, entries
+beyond the support included, so a row with other such entries would sum
+the same fluid in another order.
+
+Built of a build's fluid, a list is for states whose particles change kind
+only when their rows are renumbered: not for open boundaries, whose buffer
+particles turn into fluid in place (fsi.system.Simulation gives those none).
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from fsi.sph.groups import GridArrays, ListedPairs
+from fsi.sph.groups import GhostRows, GridArrays
 from fsi.sph.neighbors import CellList, cell_containing, cells_wet_within, fluid_near_point
 from fsi.sph.pair_list import largest_displacement
 from fsi.sph.particles import ParticleKind, ParticleState
 from fsi.sph.terms.mdbc import deeper_than_support
 
 FIXED = int(ParticleKind.FIXED_BOUNDARY)
-#: a particle whose row is not listed (not a fixed wall particle with a ghost node within the
-#: support's depth): the fit scans its node's cells
+FLUID = int(ParticleKind.FLUID)
+#: a particle whose row is not listed (not a fixed wall particle with a ghost node): the fit
+#: tests it and scans its node's cells
 NOT_LISTED = -1
 
 
@@ -35,8 +43,13 @@ class GhostList:
                   particle k's ghost node, rising
     row_start  (N + 1,) int64, where each row begins
     counts     (N,) int32, each row's length; NOT_LISTED for a particle
-               that is not a fixed wall particle with a ghost node within
-               2h of its depth below the surface
+               that is not a fixed wall particle with a ghost node; an
+               empty row for one deeper than the support below its surface
+               (fsi.sph.terms.mdbc.deeper_than_support: rho0 at once)
+    fitted, dry, tested  (F,), (D,), (T,) int64: the rows with fluid in
+               them, the empty ones, and the other boundary particles with
+               a ghost node, whose cells the fit scans where they are wet
+               (bodies', moving walls')
     position_at_build (N, 3) m, the positions it was built from
     """
 
@@ -47,6 +60,7 @@ class GhostList:
         self.partners = np.zeros(0, dtype=np.int32)
         self.row_start = np.zeros(1, dtype=np.int64)
         self.counts = np.zeros(0, dtype=np.int32)
+        self.fitted = self.dry = self.tested = np.zeros(0, dtype=np.int64)
         self.position_at_build = np.zeros((0, 3))
         self.builds = 0
         self._built_for: tuple | None = None
@@ -58,20 +72,23 @@ class GhostList:
             return True
         return largest_displacement(state.position, self.position_at_build) > self.skin_m
 
-    def update(self, state: ParticleState, cells: CellList) -> ListedPairs:
+    def update(self, state: ParticleState, cells: CellList) -> GhostRows:
         """The rows for `state` on `cells` (its grid), built anew where stale."""
         if self.stale(state):
             self.build(state, cells)
-        return ListedPairs(self.partners, self.row_start, self.counts)
+        return GhostRows(self.partners, self.row_start, self.counts, self.fitted, self.dry, self.tested)
 
-    def build(self, state: ParticleState, cells: CellList) -> None:
+    def build(self, state: ParticleState, cells: CellList, position: np.ndarray | None = None) -> None:
+        """The rows of `state`'s particles at `position` (their own by
+        default, or those a checkpoint kept) on `cells`, their grid."""
+        position = state.position if position is None else position
         n = state.count
         radius = self.support_m + self.skin_m
         reach = int(np.ceil(radius / cells.cell_size - 1e-9))
         if len(self.counts) != n:
             self.counts = np.zeros(n, dtype=np.int32)
             self.row_start = np.zeros(n + 1, dtype=np.int64)
-        arguments = (state.position, state.kind, state.ghost_offset, GridArrays.of(cells), reach, radius,
+        arguments = (position, state.kind, state.ghost_offset, GridArrays.of(cells), reach, radius,
                      cells.fluid_count, cells_wet_within(cells, reach), self.smoothing_length_m)
         fill_ghost_rows(*arguments, self.row_start, self.partners, self.counts, False)
         self.row_start[0] = 0
@@ -80,9 +97,14 @@ class GhostList:
         if total > len(self.partners):
             self.partners = np.zeros(int(total * 1.25) + 1, dtype=np.int32)
         fill_ghost_rows(*arguments, self.row_start, self.partners, self.counts, True)
+        # which rows the fit visits stays so until the next build: found here, not every step
+        self.fitted = np.flatnonzero(self.counts > 0)
+        self.dry = np.flatnonzero(self.counts == 0)
+        with_ghost = np.any(state.ghost_offset != 0.0, axis=1)
+        self.tested = np.flatnonzero((self.counts == NOT_LISTED) & (state.kind != FLUID) & with_ghost)
         if self.position_at_build.shape != state.position.shape:
             self.position_at_build = np.empty_like(state.position)
-        self.position_at_build[:] = state.position
+        self.position_at_build[:] = position
         self._built_for = state.rows_mark()
         self.builds += 1
 
@@ -92,14 +114,17 @@ def fill_ghost_rows(position, kind, ghost_offset, grid, reach, radius, fluid_cou
                     counts, fill):
     """counts of GhostList's rows (fill False), or the rows themselves at
     row_start (fill True), sorted; a node whose cell has no fluid within
-    `reach` cells has an empty row and scans nothing. grid:
-    fsi.sph.groups.GridArrays."""
+    `reach` cells has an empty row and scans nothing, as does one deeper
+    than the support. grid: fsi.sph.groups.GridArrays."""
     for k in prange(position.shape[0]):
         gx = ghost_offset[k, 0]
         gy = ghost_offset[k, 1]
         gz = ghost_offset[k, 2]
-        if kind[k] != FIXED or (gx == 0.0 and gy == 0.0 and gz == 0.0) or deeper_than_support(gx, gy, gz, h):
+        if kind[k] != FIXED or (gx == 0.0 and gy == 0.0 and gz == 0.0):
             counts[k] = NOT_LISTED
+            continue
+        if deeper_than_support(gx, gy, gz, h):
+            counts[k] = 0
             continue
         x = position[k, 0] + gx
         y = position[k, 1] + gy

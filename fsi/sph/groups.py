@@ -69,6 +69,19 @@ class ListedPairs(NamedTuple):
         return cls(pair_list.partners, pair_list.row_start, pair_list.counts)
 
 
+class GhostRows(NamedTuple):
+    """The fluid around the fixed walls' mDBC ghost nodes
+    (fsi.sph.ghost_list.GhostList) and which boundary rows the fit visits,
+    as fsi.sph.terms.mdbc reads them."""
+
+    partners: np.ndarray        # (P,) int32 fluid particle indices, the rows one after another
+    row_start: np.ndarray       # (N + 1,) int64, row k is partners[row_start[k]:row_start[k] + counts[k]]
+    counts: np.ndarray          # (N,) int32, each row's length; below 0 where the row is not listed
+    fitted: np.ndarray          # (F,) int64, the listed rows with fluid in them: fitted from their rows
+    dry: np.ndarray             # (D,) int64, the listed rows without: rho0 (and zero velocity) at once
+    tested: np.ndarray          # (T,) int64, the other boundary rows with a ghost node: tested, then scanned
+
+
 class RateArrays(NamedTuple):
     """The arrays of fsi.sph.rates.Rates that the pair loops write into."""
 

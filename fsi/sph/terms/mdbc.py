@@ -45,9 +45,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fsi.sph.groups import GridArrays, ListedPairs, ParticleArrays
+from fsi.sph.groups import GridArrays, ParticleArrays
 from fsi.config import ConfigError, MdbcSlip
-from fsi.sph.kernels import gradient_factor, kernel_value
+from fsi.sph.kernels import kernel_and_gradient
 from fsi.sph.neighbors import cell_containing, fluid_near_point
 from fsi.sph.particles import ParticleKind
 
@@ -62,8 +62,6 @@ EXTRAPOLATE_MODE = 3
 BUFFER = int(ParticleKind.BUFFER)
 #: boundary particles per task of the fit's parallel loop, which share its work arrays
 FIT_CHUNK = 64
-#: no list of the fluid around the ghost nodes: every fit scans its node's cells
-NO_LIST = ListedPairs(np.zeros(0, dtype=np.int32), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int32))
 SLIP_MODES = {MdbcSlip.ZERO: ZERO_MODE, MdbcSlip.FREE_SLIP: FREE_SLIP_MODE, MdbcSlip.NO_SLIP: NO_SLIP_MODE}
 
 
@@ -96,23 +94,68 @@ def _solve4(matrix, rhs):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def mdbc_boundary_density(particles, ghost_offset, grid, fluid_count, listed, constants, dim, slip_mode):
+def mdbc_boundary_density(particles, ghost_offset, grid, fluid_count, ghost_rows, constants, dim, slip_mode):
     """Overwrite the density of every boundary particle that has a ghost node,
     and with slip_mode FREE_SLIP_MODE or NO_SLIP_MODE the velocity of the
     fixed ones (module docstring).
     ghost_offset (N, 3) m; fluid_count (cells,) int32, the grid's fluid
-    particles per cell (CellList.fluid_count); listed: the fluid around
-    each ghost node (fsi.sph.ghost_list.GhostList's rows; a row counted
-    below 0, or empty arrays for all, scans the node's cells); particles,
-    grid and constants: fsi.sph.groups."""
-    # no slip: the fit's right-hand sides for each velocity component, sum V_a v_a (W, grad W)
-    fit_velocity = slip_mode == NO_SLIP_MODE or slip_mode == EXTRAPOLATE_MODE
-    count = particles.position.shape[0]
+    particles per cell (CellList.fluid_count); ghost_rows: the fluid around
+    each fixed wall's ghost node and the rows to fit
+    (fsi.sph.groups.GhostRows), or None: every boundary particle tested
+    and its node's cells scanned; particles, grid and constants:
+    fsi.sph.groups."""
     # the scalars the fit takes (a parallel loop cannot take the constants' gravity tuple)
     kernel = (constants.h, constants.alpha_d, constants.kernel_id, constants.rho0)
-    # first the particles whose ghost node sees no fluid, set at once; then the fit over the
-    # others alone, in equal shares: the wet walls are few and gathered in the cell order (under
-    # the water), and shares of the whole order gave one thread most of them
+    if ghost_rows is None:
+        rows = _rows_to_fit(particles, ghost_offset, grid, kernel, slip_mode)
+    else:
+        rows = _listed_rows_to_fit(particles, ghost_offset, grid, ghost_rows, kernel, slip_mode)
+    # room for every fluid particle of the cells a scan visits
+    span = 2 * grid.reach + 1
+    capacity = int(fluid_count.max()) * span * span * (span if grid.shape[1] > 1 else 1) if len(rows) else 0
+    velocity = particles.velocity
+    for chunk in prange((len(rows) + FIT_CHUNK - 1) // FIT_CHUNK):
+        # the work arrays once per chunk of particles, not once per particle (four allocations a
+        # particle were a large part of the fit's cost)
+        matrix = np.empty((4, 4))
+        fitted = np.empty((4, 4))
+        rhs = np.empty(4)
+        velocity_rhs = np.empty((3, 4))
+        solved = np.empty(4)
+        ghost_velocity = np.empty(3)
+        scanned = np.empty(capacity, dtype=np.int32)
+        work = (matrix, fitted, rhs, velocity_rhs, solved, ghost_velocity)
+        for i in range(chunk * FIT_CHUNK, min(len(rows), (chunk + 1) * FIT_CHUNK)):
+            k = rows[i]
+            fluid = scanned[:0]
+            scan = True
+            if ghost_rows is not None:              # compiled without this where there is no list
+                if ghost_rows.counts[k] >= 0:
+                    start = ghost_rows.row_start[k]
+                    fluid = ghost_rows.partners[start:start + ghost_rows.counts[k]]
+                    scan = False
+            if scan:
+                found = fluid_near_point(particles.position[k, 0] + ghost_offset[k, 0],
+                                         particles.position[k, 1] + ghost_offset[k, 1],
+                                         particles.position[k, 2] + ghost_offset[k, 2], 2.0 * kernel[0],
+                                         grid.reach, particles.position, particles.kind, grid, fluid_count,
+                                         scanned, 0, True)
+                fluid = scanned[:found]
+            # a velocity sum only where the slip mode reads it: None compiles the fit without it
+            # (the sums of the fluid's velocity were an eighth of the zero-velocity fit)
+            if slip_mode == ZERO_MODE:
+                _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, None, None)
+            elif slip_mode == FREE_SLIP_MODE:
+                _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, velocity, None)
+            else:
+                _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, velocity, velocity)
+
+
+@njit(cache=True, parallel=True)
+def _rows_to_fit(particles, ghost_offset, grid, kernel, slip_mode):
+    """The boundary rows whose ghost node can see fluid, found over every
+    particle (_needs_fit, which sets the others at once); in rising order."""
+    count = particles.position.shape[0]
     to_fit = np.zeros(count, dtype=np.bool_)
     kind = particles.kind
     for k in prange(count):
@@ -120,34 +163,37 @@ def mdbc_boundary_density(particles, ghost_offset, grid, fluid_count, listed, co
         # about 50 ns a particle, 1 ms of the 1.5 ms fit on the 2D bench dam break
         if kind[k] != FLUID:
             to_fit[k] = _needs_fit(k, particles, ghost_offset, grid, kernel, slip_mode)
-    rows = np.nonzero(to_fit)[0]
-    # room for every fluid particle of the cells a scan visits
-    span = 2 * grid.reach + 1
-    capacity = int(fluid_count.max()) * span * span * (span if grid.shape[1] > 1 else 1) if len(rows) else 0
-    for chunk in prange((len(rows) + FIT_CHUNK - 1) // FIT_CHUNK):
-        # the work arrays once per chunk of particles, not once per particle (four allocations a
-        # particle were a large part of the fit's cost)
-        matrix = np.empty((4, 4))
-        fitted = np.empty((4, 4))
-        rhs = np.empty(4)
-        velocity_rhs = np.empty((3 if fit_velocity else 0, 4))
-        solved = np.empty(4)
-        ghost_velocity = np.empty(3)
-        scanned = np.empty(capacity, dtype=np.int32)
-        for i in range(chunk * FIT_CHUNK, min(len(rows), (chunk + 1) * FIT_CHUNK)):
-            k = rows[i]
-            if listed.counts.shape[0] and listed.counts[k] >= 0:
-                start = listed.row_start[k]
-                fluid = listed.partners[start:start + listed.counts[k]]
-            else:
-                found = fluid_near_point(particles.position[k, 0] + ghost_offset[k, 0],
-                                         particles.position[k, 1] + ghost_offset[k, 1],
-                                         particles.position[k, 2] + ghost_offset[k, 2], 2.0 * kernel[0],
-                                         grid.reach, particles.position, particles.kind, grid, fluid_count,
-                                         scanned, 0, True)
-                fluid = scanned[:found]
-            _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode,
-                     (matrix, fitted, rhs, velocity_rhs, solved, ghost_velocity))
+    return np.nonzero(to_fit)[0]
+
+
+@njit(cache=True, parallel=True)
+def _listed_rows_to_fit(particles, ghost_offset, grid, ghost_rows, kernel, slip_mode):
+    """The rows to fit where a ghost list gives them: its rows with fluid
+    in them, then the other boundary rows that _needs_fit finds wet; its
+    empty rows set at once to what a fit over no fluid gives (rho0, zero
+    velocity where the wall takes the fluid's). The fit's shares between
+    threads are equal: the wet walls are few and gathered in the cell
+    order (under the water), and shares of the whole order gave one thread
+    most of them."""
+    rho0 = kernel[3]
+    density, velocity = particles.density, particles.velocity
+    dry = ghost_rows.dry
+    for i in prange(dry.shape[0]):
+        k = dry[i]                           # a fixed wall's particle (GhostList lists no other)
+        density[k] = rho0
+        if slip_mode != ZERO_MODE:
+            velocity[k, 0] = 0.0
+            velocity[k, 1] = 0.0
+            velocity[k, 2] = 0.0
+    tested = ghost_rows.tested
+    to_fit = np.zeros(tested.shape[0], dtype=np.bool_)
+    for i in prange(tested.shape[0]):
+        to_fit[i] = _needs_fit(tested[i], particles, ghost_offset, grid, kernel, slip_mode)
+    fitted = ghost_rows.fitted
+    rows = np.empty(fitted.shape[0] + int(to_fit.sum()), dtype=np.int64)
+    rows[:fitted.shape[0]] = fitted
+    rows[fitted.shape[0]:] = tested[to_fit]
+    return rows
 
 
 # inlined by fsi.sph.ghost_list too, whose Numba cache does not see an edit here: touch that file
@@ -191,19 +237,24 @@ def _needs_fit(k, particles, ghost_offset, grid, kernel, slip_mode):
 
 
 # not inline: inlined into the parallel loop above, Numba 0.68 made the free-slip sums vx, vy, vz
-# zero (tests/test_mdbc.py caught it)
-@njit(cache=True, fastmath=True)
-def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work):
+# zero (tests/test_mdbc.py caught it). NumPy's error model: under Python's, each division by a
+# fluid particle's density carries a zero test that raises, and LLVM did not vectorise the loop
+# over the fluid (on dambreak3d medium the fit took 19-20 ms a step at 2 threads, 12 ms with it)
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, shear_velocity, fitted_velocity):
     """Boundary particle k's density (and velocity) from the fit at its ghost
     node (one that _needs_fit) over the fluid particles `fluid` (indices;
     those beyond the support are skipped), into density[k] (velocity[k]);
-    kernel: (h, alpha_d, kernel_id, rho0); work: the chunk's arrays."""
+    kernel: (h, alpha_d, kernel_id, rho0); work: the chunk's arrays.
+    shear_velocity: the fluid's velocity (N, 3) m/s where the wall takes
+    the Shepard mean of it (free and no slip), None where it keeps its own;
+    fitted_velocity: the same array where the wall takes the fitted
+    velocity (no slip, an outlet), None otherwise."""
     position, velocity, density, mass, kind = (particles.position, particles.velocity, particles.density,
                                                particles.mass, particles.kind)
     h, alpha_d, kernel_id, rho0 = kernel
     support2 = 4.0 * h * h
     inverse_h = 1.0 / h
-    fit_velocity = slip_mode == NO_SLIP_MODE or slip_mode == EXTRAPOLATE_MODE
     matrix, fitted, rhs, velocity_rhs, solved, ghost_velocity = work
     gx = ghost_offset[k, 0]
     gy = ghost_offset[k, 1]
@@ -232,14 +283,24 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work):
     mass_gx = 0.0
     mass_gy = 0.0
     mass_gz = 0.0
-    velocity_rhs[:, :] = 0.0
     vx = 0.0              # sum V_a v_a W, for free slip and no slip
     vy = 0.0
     vz = 0.0
+    # sum V_a v_a grad W per velocity component, for the fitted velocity
+    vx_gx = 0.0
+    vx_gy = 0.0
+    vx_gz = 0.0
+    vy_gx = 0.0
+    vy_gy = 0.0
+    vy_gz = 0.0
+    vz_gx = 0.0
+    vz_gy = 0.0
+    vz_gz = 0.0
+    # every index is a fluid particle's: a scan finds fluid alone, and a ghost list is built of its
+    # fluid and used only where no kind changes between builds (a test of the kind here was a
+    # fifth of the loop: fsi.sph.ghost_list)
     for i in range(fluid.shape[0]):
         a = fluid[i]
-        if kind[a] != FLUID:             # the list holds its build's fluid: a kind may have changed since
-            continue
         rx = position[a, 0] - ghost_x
         ry = position[a, 1] - ghost_y
         rz = position[a, 2] - ghost_z
@@ -247,34 +308,40 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work):
         if r2 >= support2:
             continue
         r = math.sqrt(r2)
-        w = kernel_value(r * inverse_h, alpha_d, kernel_id)
-        # grad_g W(r_g - r_a) = F (r_g - r_a) = -F (r_a - r_g), scaled by h
-        f = -gradient_factor(r, h, alpha_d, kernel_id) * h if r > 0.0 else 0.0
+        w, factor = kernel_and_gradient(r, inverse_h, alpha_d, kernel_id)
+        # grad_g W(r_g - r_a) = F (r_g - r_a) = -F (r_a - r_g), scaled by h (F is finite at r = 0)
+        f = -factor * h
         m_a = float(mass[a])           # single-precision state, double sums
         volume = m_a / density[a]
-        sx = rx * inverse_h
-        sy = ry * inverse_h
-        sz = rz * inverse_h
         grad_x = f * rx
         grad_y = f * ry
         grad_z = f * rz
         vw = volume * w
         w_sum += vw
         mass_w += m_a * w
-        if slip_mode != ZERO_MODE:
-            vx += vw * velocity[a, 0]
-            vy += vw * velocity[a, 1]
-            vz += vw * velocity[a, 2]
-        if fit_velocity:
-            for axis in range(3):
-                v_a = volume * velocity[a, axis]
-                velocity_rhs[axis, 0] += v_a * w
-                velocity_rhs[axis, 1] += v_a * grad_x
-                velocity_rhs[axis, 2] += v_a * grad_y
-                velocity_rhs[axis, 3] += v_a * grad_z
-        sw_x += vw * sx
-        sw_y += vw * sy
-        sw_z += vw * sz
+        if shear_velocity is not None:
+            vx += vw * shear_velocity[a, 0]
+            vy += vw * shear_velocity[a, 1]
+            vz += vw * shear_velocity[a, 2]
+        if fitted_velocity is not None:
+            vgx = volume * grad_x
+            vgy = volume * grad_y
+            vgz = volume * grad_z
+            u = fitted_velocity[a, 0]
+            vx_gx += u * vgx
+            vx_gy += u * vgy
+            vx_gz += u * vgz
+            u = fitted_velocity[a, 1]
+            vy_gx += u * vgx
+            vy_gy += u * vgy
+            vy_gz += u * vgz
+            u = fitted_velocity[a, 2]
+            vz_gx += u * vgx
+            vz_gy += u * vgy
+            vz_gz += u * vgz
+        sw_x += vw * rx
+        sw_y += vw * ry
+        sw_z += vw * rz
         g_x += volume * grad_x
         g_y += volume * grad_y
         g_z += volume * grad_z
@@ -283,25 +350,26 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work):
         mass_gz += m_a * grad_z
         vgx = volume * grad_x
         vgy = volume * grad_y
-        gs_xx += vgx * sx
-        gs_xy += vgx * sy
-        gs_xz += vgx * sz
-        gs_yy += vgy * sy
-        gs_yz += vgy * sz
-        gs_zz += volume * grad_z * sz
+        gs_xx += vgx * rx
+        gs_xy += vgx * ry
+        gs_xz += vgx * rz
+        gs_yy += vgy * ry
+        gs_yz += vgy * rz
+        gs_zz += volume * grad_z * rz
+    # the moments of r_a - r_g summed in m, scaled to s here, once
     matrix[0, 0] = w_sum
-    matrix[0, 1] = sw_x
-    matrix[0, 2] = sw_y
-    matrix[0, 3] = sw_z
+    matrix[0, 1] = sw_x * inverse_h
+    matrix[0, 2] = sw_y * inverse_h
+    matrix[0, 3] = sw_z * inverse_h
     matrix[1, 0] = g_x
     matrix[2, 0] = g_y
     matrix[3, 0] = g_z
-    matrix[1, 1] = gs_xx
-    matrix[1, 2] = matrix[2, 1] = gs_xy
-    matrix[1, 3] = matrix[3, 1] = gs_xz
-    matrix[2, 2] = gs_yy
-    matrix[2, 3] = matrix[3, 2] = gs_yz
-    matrix[3, 3] = gs_zz
+    matrix[1, 1] = gs_xx * inverse_h
+    matrix[1, 2] = matrix[2, 1] = gs_xy * inverse_h
+    matrix[1, 3] = matrix[3, 1] = gs_xz * inverse_h
+    matrix[2, 2] = gs_yy * inverse_h
+    matrix[2, 3] = matrix[3, 2] = gs_yz * inverse_h
+    matrix[3, 3] = gs_zz * inverse_h
     rhs[0] = mass_w
     rhs[1] = mass_gx
     rhs[2] = mass_gy
@@ -328,38 +396,52 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work):
                 if not (0.5 * shepard < extrapolated < 1.5 * shepard):
                     extrapolated = shepard
     density[k] = max(extrapolated, rho0)
-    if slip_mode != ZERO_MODE and (kind[k] == FIXED or kind[k] == BUFFER):
-        if kernel_sum > 0.0:          # the Shepard mean at the ghost node (zero where no fluid is)
-            vx /= kernel_sum
-            vy /= kernel_sum
-            vz /= kernel_sum
-        if fit_velocity:
-            # v_g by the same first-order fit as the density where it is well posed (the
-            # Shepard mean of a one-sided support overstates the velocity a wall shears),
-            # then no slip: v_k = 2 v_wall - v_g with the wall at rest, zero on the surface,
-            # halfway; an outlet buffer: v_k = v_g
-            ghost_velocity[0] = vx
-            ghost_velocity[1] = vy
-            ghost_velocity[2] = vz
-            if kernel_sum >= MINIMUM_KERNEL_SUM:
-                for c in range(3 if dim == 3 else 2):
-                    component = 2 if (dim == 2 and c == 1) else c
-                    solved[:] = velocity_rhs[component]
-                    if dim == 2:
-                        solved[2] = 0.0
-                    matrix[:, :] = fitted
-                    if _solve4(matrix, solved):
-                        ghost_velocity[component] = solved[0]
-            sign = -1.0 if slip_mode == NO_SLIP_MODE else 1.0
-            velocity[k, 0] = sign * ghost_velocity[0]
-            velocity[k, 1] = sign * ghost_velocity[1]
-            velocity[k, 2] = sign * ghost_velocity[2]
-            return
-        # v_k = v_g - 2 (v_g . n) n, with n = offset / |offset|
-        twice_normal = 2.0 * (vx * gx + vy * gy + vz * gz) / (gx * gx + gy * gy + gz * gz)
-        velocity[k, 0] = vx - twice_normal * gx
-        velocity[k, 1] = vy - twice_normal * gy
-        velocity[k, 2] = vz - twice_normal * gz
+    if shear_velocity is None or not (kind[k] == FIXED or kind[k] == BUFFER):
+        return
+    # the velocity sums' right-hand sides: sum V_a v_a W (the Shepard mean's numerator) and sum V_a v_a grad W
+    velocity_rhs[0, 0] = vx
+    velocity_rhs[1, 0] = vy
+    velocity_rhs[2, 0] = vz
+    if kernel_sum > 0.0:          # the Shepard mean at the ghost node (zero where no fluid is)
+        vx /= kernel_sum
+        vy /= kernel_sum
+        vz /= kernel_sum
+    if fitted_velocity is not None:
+        velocity_rhs[0, 1] = vx_gx
+        velocity_rhs[0, 2] = vx_gy
+        velocity_rhs[0, 3] = vx_gz
+        velocity_rhs[1, 1] = vy_gx
+        velocity_rhs[1, 2] = vy_gy
+        velocity_rhs[1, 3] = vy_gz
+        velocity_rhs[2, 1] = vz_gx
+        velocity_rhs[2, 2] = vz_gy
+        velocity_rhs[2, 3] = vz_gz
+        # v_g by the same first-order fit as the density where it is well posed (the
+        # Shepard mean of a one-sided support overstates the velocity a wall shears),
+        # then no slip: v_k = 2 v_wall - v_g with the wall at rest, zero on the surface,
+        # halfway; an outlet buffer: v_k = v_g
+        ghost_velocity[0] = vx
+        ghost_velocity[1] = vy
+        ghost_velocity[2] = vz
+        if kernel_sum >= MINIMUM_KERNEL_SUM:
+            for c in range(3 if dim == 3 else 2):
+                component = 2 if (dim == 2 and c == 1) else c
+                solved[:] = velocity_rhs[component]
+                if dim == 2:
+                    solved[2] = 0.0
+                matrix[:, :] = fitted
+                if _solve4(matrix, solved):
+                    ghost_velocity[component] = solved[0]
+        sign = -1.0 if slip_mode == NO_SLIP_MODE else 1.0
+        velocity[k, 0] = sign * ghost_velocity[0]
+        velocity[k, 1] = sign * ghost_velocity[1]
+        velocity[k, 2] = sign * ghost_velocity[2]
+        return
+    # v_k = v_g - 2 (v_g . n) n, with n = offset / |offset|
+    twice_normal = 2.0 * (vx * gx + vy * gy + vz * gz) / (gx * gx + gy * gy + gz * gz)
+    velocity[k, 0] = vx - twice_normal * gx
+    velocity[k, 1] = vy - twice_normal * gy
+    velocity[k, 2] = vz - twice_normal * gz
 
 
 def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO, ghost_rows=None) -> None:
@@ -368,7 +450,7 @@ def apply_mdbc(state, cells, constants, dim: int, slip: MdbcSlip = MdbcSlip.ZERO
         raise ConfigError("mDBC walls need ghost nodes, and this case was built without them: "
                           "build it with wall_treatment='mdbc' instead of changing the scheme afterwards")
     mdbc_boundary_density(ParticleArrays.of(state), state.ghost_offset, GridArrays.of(cells), cells.fluid_count,
-                          NO_LIST if ghost_rows is None else ghost_rows, constants, dim, SLIP_MODES[MdbcSlip(slip)])
+                          ghost_rows, constants, dim, SLIP_MODES[MdbcSlip(slip)])
 
 
 def extrapolate_from_fluid(state, cells, constants, dim: int, ghost_offset) -> None:
@@ -376,4 +458,4 @@ def extrapolate_from_fluid(state, cells, constants, dim: int, ghost_offset) -> N
     ghost_offset ((N, 3) m), by the fit at their mirror points with v_k = v_g
     (an open boundary's outlet, fsi.sph.open_boundary)."""
     mdbc_boundary_density(ParticleArrays.of(state), ghost_offset, GridArrays.of(cells), cells.fluid_count,
-                          NO_LIST, constants, dim, EXTRAPOLATE_MODE)
+                          None, constants, dim, EXTRAPOLATE_MODE)
