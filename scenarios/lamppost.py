@@ -7,7 +7,9 @@ A dam break at the left end of a narrow strip of promenade makes the bore;
 it passes a balustrade (posts and a top rail across the strip) and then
 hits a round lamppost on the strip's centre line. The default resolution is
 coarse (the post is three particles across) so that the run fits in a few
-minutes on two cores; --dp refines it.
+minutes on two cores; --dp refines it. The walls are mDBC with free slip,
+which removes DBC's gap of about 2 dp between the thin sheet and the floor
+and around the post (wall_treatment = "dbc" for DBC).
 
 Headline numbers: the maximum horizontal force on the lamppost and on the
 balustrade, the time of the lamppost's peak, and the maximum water depth in
@@ -44,13 +46,20 @@ class LamppostConfig:
     output_interval_s: float = 0.05
     sample_interval_s: float = 0.005
     artificial_viscosity_alpha: float = 0.1
+    # mDBC with free-slip walls (fsi.sph.terms.mdbc): the sheet past the balustrade runs on the
+    # floor (lowest water 0.45 dp above it; 1.85 dp, the DBC gap, with "dbc") and the post meets
+    # the water at its own width, not widened by the gap (docs/scenarios.md); zero wall velocity
+    # held the two-particle sheet back (the post took 0.28 N)
+    wall_treatment: str = "mdbc"           # "dbc" or "mdbc"
+    mdbc_slip: str = "free_slip"           # fixed mDBC walls' velocity: zero, free_slip, no_slip
 
 
 def build(config: LamppostConfig = LamppostConfig()) -> Scene:
     dp = config.particle_spacing_m
     h0 = config.reservoir_height_m
     parameters = SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=dam_break_sound_speed(h0),
-                               artificial_viscosity_alpha=config.artificial_viscosity_alpha)
+                               artificial_viscosity_alpha=config.artificial_viscosity_alpha,
+                               wall_treatment=config.wall_treatment, mdbc_slip=config.mdbc_slip)
     builder = CaseBuilder(parameters)
     half = 0.5 * whole_spacings(config.promenade_width_m, 2 * dp)
     top = whole_spacings(max(2 * h0, config.balustrade_height_m + 2 * dp), dp)

@@ -44,6 +44,8 @@ class OffshorePlatformConfig:
     output_interval_s: float = 0.05
     sample_interval_s: float = 0.005
     artificial_viscosity_alpha: float = 0.1
+    wall_treatment: str = "dbc"            # "dbc" or "mdbc" (fsi.sph.terms.mdbc)
+    mdbc_slip: str = "zero"                # fixed mDBC walls' velocity: zero, free_slip, no_slip
 
 
 def build(config: OffshorePlatformConfig = OffshorePlatformConfig()) -> Scene:
@@ -51,7 +53,8 @@ def build(config: OffshorePlatformConfig = OffshorePlatformConfig()) -> Scene:
     d, wave = config.water_depth_m, config.wave_height_m
     # 10 x the largest particle speed, bounded by the long-wave celerity sqrt(g (d + H))
     parameters = SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=10 * math.sqrt(9.81 * (d + wave)),
-                               artificial_viscosity_alpha=config.artificial_viscosity_alpha)
+                               artificial_viscosity_alpha=config.artificial_viscosity_alpha,
+                               wall_treatment=config.wall_treatment, mdbc_slip=config.mdbc_slip)
     builder = CaseBuilder(parameters)
     layers = parameters.wall_layers
     half = 0.5 * whole_spacings(config.flume_width_m, 2 * dp)

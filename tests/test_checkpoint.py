@@ -65,9 +65,9 @@ def test_a_continued_run_equals_the_uninterrupted_one_bit_for_bit_on_the_builtin
 
 
 def test_a_continued_mdbc_run_equals_the_uninterrupted_one_bit_for_bit(tmp_path):
-    """The continued run builds its ghost list (fsi.sph.ghost_list) at once,
-    where the uninterrupted run goes on with one built earlier from other
-    positions: the same state, bit for bit."""
+    """The continued run builds its ghost list (fsi.sph.ghost_list) from the
+    positions the checkpoint kept, which the uninterrupted run built it
+    from: the same rows, and the same state, bit for bit."""
     def dam_break():
         p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0, wall_treatment="mdbc",
                           mdbc_slip="free_slip")
@@ -81,6 +81,9 @@ def test_a_continued_mdbc_run_equals_the_uninterrupted_one_bit_for_bit(tmp_path)
     checkpoint.save(tmp_path / checkpoint.FILE_NAME, first, {"name": "d"}, [])
     continued = Simulation(dam_break())
     checkpoint.restore(continued, checkpoint.load(tmp_path))
+    kept, rebuilt = first.ghost_list, continued.ghost_list
+    assert rebuilt.builds == 1 and np.array_equal(rebuilt.counts, kept.counts)
+    assert np.array_equal(rebuilt.partners[:kept.row_start[-1]], kept.partners[:kept.row_start[-1]])
     for _ in range(400 - 177):
         continued.step()
     assert whole.ghost_list.builds > 1          # the uninterrupted run's list was reused between builds
