@@ -12,8 +12,9 @@ which removes DBC's gap of about 2 dp between the thin sheet and the floor
 and around the post (wall_treatment = "dbc" for DBC).
 
 Headline numbers: the maximum horizontal force on the lamppost and on the
-balustrade, the time of the lamppost's peak, and the maximum water depth in
-front of the lamppost.
+balustrade, the time of the lamppost's peak, the maximum water depth in
+front of the lamppost, and how far above the floor the sheet past the
+balustrade runs (sheet_clearance).
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import trimesh
 from fsi.build.boxes import whole_spacings
 from fsi.build.case import CaseBuilder
 from fsi.config import SPHParameters, dam_break_sound_speed
-from fsi.run.measurements import StructureLoad, SurfaceGauges
+from fsi.run.measurements import FloorClearance, StructureLoad, SurfaceGauges
 from fsi.run.scene import RunRecord, Scene, ScenarioEntry
 
 
@@ -88,6 +89,10 @@ def build(config: LamppostConfig = LamppostConfig()) -> Scene:
     balustrade = StructureLoad("balustrade_load", "balustrade", moment_point_m=(x0, 0.0, 0.0))
     in_front = SurfaceGauges.wave_gauge("lamppost_gauge", config.lamppost_x_m - config.lamppost_diameter_m - 2 * dp,
                                         0.0, top)
+    # the sheet between the balustrade and the post, away from the side walls, once the bore is past
+    sheet = FloorClearance("sheet_clearance", (x0 + 3 * dp, -half + 3 * dp, -0.5 * dp),
+                           (config.lamppost_x_m - 0.5 * config.lamppost_diameter_m - 3 * dp, half - 3 * dp, top),
+                           floor_z_m=0.0, after_s=0.4)
 
     def summarise(record: RunRecord) -> dict:
         series = record.series["lamppost_load"]
@@ -98,7 +103,7 @@ def build(config: LamppostConfig = LamppostConfig()) -> Scene:
                 "lamppost_max_moment_at_base_nm": float(np.nanmax(np.abs(series["moment_nm"][:, 1])))}
 
     return Scene("lamppost", case, config, config.end_time_s, config.output_interval_s, config.sample_interval_s,
-                 [lamppost, balustrade, in_front], summarise)
+                 [lamppost, balustrade, in_front, sheet], summarise)
 
 
 SCENARIO = ScenarioEntry("lamppost", "a dam-break bore through a balustrade against a lamppost on a promenade "

@@ -110,3 +110,25 @@ def test_body_gaps_see_two_boxes_touch():
     assert row["wall_gap_m"] == pytest.approx([dp, dp], abs=0.1 * dp)
     series = {"time_s": np.array([0.0]), "body_gap_m": row["body_gap_m"][None], "wall_gap_m": row["wall_gap_m"][None]}
     assert gaps.contacts(series) == [(0, 1, 0.0)]
+
+
+def test_floor_clearance_reads_how_far_above_the_floor_the_water_runs():
+    """Still 3D water on a floor: its lowest particles rest dp/2 above the
+    floor's surface; lifted by 2 dp, the clearance reads 2.5 dp; a window
+    with no water reads NaN, and the headline is the median after after_s."""
+    from fsi.run.measurements import FloorClearance
+    dp = 0.02
+    p = SPHParameters(dim=3, particle_spacing_m=dp, sound_speed_m_s=20.0)
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.3, 0.2, 0.1)).add_tank((0, 0, 0), (0.6, 0.2, 0.3)).build("f")
+    simulation = Simulation(case)
+    sheet = FloorClearance("sheet", (0.05, 0.05, -0.5 * dp), (0.25, 0.15, 0.3), floor_z_m=0.0, after_s=0.5)
+    dry = FloorClearance("dry", (0.4, 0.05, -0.5 * dp), (0.55, 0.15, 0.3), floor_z_m=0.0)
+    resting = sheet.sample(simulation, _cells(simulation))["clearance_m"]
+    np.testing.assert_allclose(resting, 0.5 * dp, atol=1e-6)
+    assert np.isnan(dry.sample(simulation, _cells(simulation))["clearance_m"][0])
+    simulation.state.position[simulation.state.fluid, 2] += 2.0 * dp
+    lifted = sheet.sample(simulation, _cells(simulation))["clearance_m"]
+    np.testing.assert_allclose(lifted, 2.5 * dp, atol=1e-6)
+    series = {"time_s": np.array([0.0, 1.0, 2.0]), "clearance_m": np.stack([resting, lifted, lifted])}
+    headline = sheet.headline(series)
+    assert headline["sheet_median_m"] == pytest.approx(2.5 * dp) and headline["sheet_median_dp"] == pytest.approx(2.5)

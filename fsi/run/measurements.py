@@ -81,6 +81,50 @@ class SurfaceGauges:
 
 
 @dataclass
+class FloorClearance:
+    """How far above a floor the water runs [m]: per sample, the lowest
+    fluid particle of each column (2 dp x 2 dp in plan) of the box
+    lower_m..upper_m, less floor_z_m, and the median over the columns
+    (NaN where fewer than `minimum_columns` hold fluid). A particle rests
+    dp/2 above a wall's surface; DBC's gap over a dry floor lifts a thin
+    sheet to about 2 dp.
+
+    lower_m, upper_m  (3,) m, the box over the floor; floor_z_m m, the
+    floor's surface; clearance_m (1,) per sample. headline: the median of
+    the samples from `after_s` on, in m and in dp."""
+
+    name: str
+    lower_m: tuple
+    upper_m: tuple
+    floor_z_m: float
+    after_s: float = 0.0
+    minimum_columns: int = 5
+    _dp: float = field(default=float("nan"), repr=False)
+
+    def sample(self, simulation, cells: CellList) -> dict[str, np.ndarray]:
+        state = simulation.state
+        dp = self._dp = simulation.parameters.particle_spacing_m
+        position = state.position[state.fluid]
+        inside = np.all((position >= np.asarray(self.lower_m)) & (position <= np.asarray(self.upper_m)), axis=1)
+        position = position[inside]
+        clearance = np.nan
+        if len(position):
+            column = np.floor(position[:, :2] / (2.0 * dp)).astype(np.int64)
+            _, which = np.unique(column, axis=0, return_inverse=True)
+            lowest = np.full(which.max() + 1, np.inf)
+            np.minimum.at(lowest, which.ravel(), position[:, 2])
+            if len(lowest) >= self.minimum_columns:
+                clearance = float(np.median(lowest)) - self.floor_z_m
+        return {"clearance_m": np.array([clearance])}
+
+    def headline(self, series) -> dict[str, float]:
+        clearance = series["clearance_m"][:, 0]
+        later = clearance[(series["time_s"] >= self.after_s) & np.isfinite(clearance)]
+        median = float(np.median(later)) if later.size else float("nan")
+        return {f"{self.name}_median_m": median, f"{self.name}_median_dp": median / self._dp}
+
+
+@dataclass
 class PressureProbes:
     """Pressure [Pa] at fixed points: an SPH interpolation over the fluid
     (fsi.run.probes.pressure_at)."""

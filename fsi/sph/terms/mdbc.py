@@ -317,6 +317,9 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, sh
         grad_y = f * ry
         grad_z = f * rz
         vw = volume * w
+        vgx = volume * grad_x             # V grad W, the matrix's first column and its second moments' rows
+        vgy = volume * grad_y
+        vgz = volume * grad_z
         w_sum += vw
         mass_w += m_a * w
         if shear_velocity is not None:
@@ -324,9 +327,6 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, sh
             vy += vw * shear_velocity[a, 1]
             vz += vw * shear_velocity[a, 2]
         if fitted_velocity is not None:
-            vgx = volume * grad_x
-            vgy = volume * grad_y
-            vgz = volume * grad_z
             u = fitted_velocity[a, 0]
             vx_gx += u * vgx
             vx_gy += u * vgy
@@ -342,20 +342,18 @@ def _fit_one(k, fluid, particles, ghost_offset, kernel, dim, slip_mode, work, sh
         sw_x += vw * rx
         sw_y += vw * ry
         sw_z += vw * rz
-        g_x += volume * grad_x
-        g_y += volume * grad_y
-        g_z += volume * grad_z
+        g_x += vgx
+        g_y += vgy
+        g_z += vgz
         mass_gx += m_a * grad_x
         mass_gy += m_a * grad_y
         mass_gz += m_a * grad_z
-        vgx = volume * grad_x
-        vgy = volume * grad_y
         gs_xx += vgx * rx
         gs_xy += vgx * ry
         gs_xz += vgx * rz
         gs_yy += vgy * ry
         gs_yz += vgy * rz
-        gs_zz += volume * grad_z * rz
+        gs_zz += vgz * rz
     # the moments of r_a - r_g summed in m, scaled to s here, once
     matrix[0, 0] = w_sum
     matrix[0, 1] = sw_x * inverse_h
