@@ -288,19 +288,27 @@ def row_range(cell_start, shape, cell, dy, dz, reach):
 def cells_range(cell_start, shape, cell, dy, dz, low, high):
     """Start and end in `order` of cells (x+low..x+high, y+dy, z+dz)
     around `cell`, cut to the grid; an empty range where nothing is left."""
+    first, stop = row_cells(shape, cell, dy, dz, low, high)
+    if first >= stop:
+        return 0, 0
+    return cell_start[first], cell_start[stop]
+
+
+@njit(cache=True, inline="always")
+def row_cells(shape, cell, dy, dz, low, high):
+    """The linear indices first..stop-1 of cells (x+low..x+high, y+dy,
+    z+dz) around `cell`, cut to the grid; (0, 0) where nothing is left."""
     nx = shape[0]
     ny = shape[1]
     ix = cell % nx
-    iy = (cell // nx) % ny
-    iz = cell // (nx * ny)
-    jy = iy + dy
-    jz = iz + dz
+    jy = (cell // nx) % ny + dy
+    jz = cell // (nx * ny) + dz
     first_x = max(ix + low, 0)
     last_x = min(ix + high, nx - 1)
     if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2] or first_x > last_x:
         return 0, 0
     row = nx * (jy + ny * jz)
-    return cell_start[row + first_x], cell_start[row + last_x + 1]
+    return row + first_x, row + last_x + 1
 
 
 @njit(cache=True, inline="always")
@@ -343,17 +351,7 @@ def clipped_row_cells(shape, cell, offset_x, offset_y, offset_z, dy, dz, reach, 
     half_width = math.sqrt(rest)
     low = max(int(math.floor(offset_x - half_width)), -reach)
     high = min(int(math.floor(offset_x + half_width)), reach)
-    nx = shape[0]
-    ny = shape[1]
-    ix = cell % nx
-    jy = (cell // nx) % ny + dy
-    jz = cell // (nx * ny) + dz
-    first_x = max(ix + low, 0)
-    last_x = min(ix + high, nx - 1)
-    if jy < 0 or jy >= ny or jz < 0 or jz >= shape[2] or first_x > last_x:
-        return 0, 0
-    row = nx * (jy + ny * jz)
-    return row + first_x, row + last_x + 1
+    return row_cells(shape, cell, dy, dz, low, high)
 
 
 @njit(cache=True)

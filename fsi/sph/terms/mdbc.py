@@ -175,16 +175,9 @@ def _listed_rows_to_fit(particles, ghost_offset, grid, ghost_rows, kernel, slip_
     threads are equal: the wet walls are few and gathered in the cell
     order (under the water), and shares of the whole order gave one thread
     most of them."""
-    rho0 = kernel[3]
-    density, velocity = particles.density, particles.velocity
     dry = ghost_rows.dry
     for i in prange(dry.shape[0]):
-        k = dry[i]                           # a fixed wall's particle (GhostList lists no other)
-        density[k] = rho0
-        if slip_mode != ZERO_MODE:
-            velocity[k, 0] = 0.0
-            velocity[k, 1] = 0.0
-            velocity[k, 2] = 0.0
+        _set_dry(dry[i], particles, kernel[3], slip_mode)
     tested = ghost_rows.tested
     to_fit = np.zeros(tested.shape[0], dtype=np.bool_)
     for i in prange(tested.shape[0]):
@@ -228,12 +221,22 @@ def _needs_fit(k, particles, ghost_offset, grid, kernel, slip_mode):
                            grid.cell_size, grid.shape)
     if not deeper_than_support(gx, gy, gz, h) and grid.wet[cell]:
         return True
+    _set_dry(k, particles, rho0, slip_mode)
+    return False
+
+
+# not inline: inlined into _listed_rows_to_fit's parallel loop, the 2D zero-velocity fit over the
+# list no longer equalled the scan's under Numba 0.68 (tests/test_ghost_list.py caught it)
+@njit(cache=True)
+def _set_dry(k, particles, rho0, slip_mode):
+    """What the fit over no fluid gives boundary particle k: rho0, and zero
+    velocity where the wall takes the fluid's."""
+    kind = particles.kind
     particles.density[k] = rho0
     if slip_mode != ZERO_MODE and (kind[k] == FIXED or kind[k] == BUFFER):
         particles.velocity[k, 0] = 0.0
         particles.velocity[k, 1] = 0.0
         particles.velocity[k, 2] = 0.0
-    return False
 
 
 # not inline: inlined into the parallel loop above, Numba 0.68 made the free-slip sums vx, vy, vz
