@@ -17,6 +17,8 @@ def _scheme_options(args) -> dict:
             options[name] = value
     if getattr(args, "shepard_every", None) is not None:
         options["shepard_every_steps"] = args.shepard_every
+    if getattr(args, "wall_layers", None) is not None:
+        options["wall_layer_count"] = args.wall_layers
     return options
 
 
@@ -34,6 +36,9 @@ def _add_scheme_arguments(parser):
     parser.add_argument("--wall", dest="wall_treatment", choices=_names(WallTreatment), help="wall treatment")
     parser.add_argument("--mdbc-slip", dest="mdbc_slip", choices=_names(MdbcSlip),
                         help="velocity of fixed mDBC walls: zero, or the fluid's mirrored across the wall")
+    parser.add_argument("--wall-layers", dest="wall_layers", type=int, metavar="N",
+                        help="layers of particles in tanks' walls and structures (default: a kernel support, what "
+                             "DBC needs; mDBC walls hold with one fewer)")
     parser.add_argument("--alpha", dest="artificial_viscosity_alpha", type=float,
                         help="Monaghan artificial viscosity alpha (seed Eq. 6; default: the case's)")
     parser.add_argument("--shifting", dest="shifting_coefficient", type=float, metavar="A",

@@ -7,6 +7,7 @@ forces and energies are per metre of depth in y.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 from enum import Enum
 
@@ -43,6 +44,10 @@ class MdbcSlip(str, Enum):
 
 class ConfigError(ValueError):
     """A parameter that cannot give a meaningful simulation."""
+
+
+class ThinWallWarning(UserWarning):
+    """Walls thinner than the wall treatment was shown to hold with."""
 
 
 def named_choice(field_name: str, value, choices: type[Enum]):
@@ -116,6 +121,10 @@ class SPHParameters:
     mdbc_slip: MdbcSlip = MdbcSlip.ZERO       # fixed walls' velocity under mDBC (fsi.sph.terms.mdbc); DBC ignores it
     # mDBC: fluid driven into a wall loses its approach (fsi.sph.terms.no_penetration); DBC ignores it
     mdbc_no_penetration: bool = True
+    # layers of boundary particles [-] in tanks' walls, structures and hollow bodies (boundary
+    # blocks are filled); None: a full kernel support (full_support_wall_layers), which DBC needs;
+    # mDBC's walls hold with one fewer at the default h (mdbc_wall_layers, measured)
+    wall_layer_count: int | None = None
     integrator: IntegratorName = IntegratorName.VERLET
     verlet_euler_every_steps: int = 40        # Euler corrective step period
     cfl_number: float = 0.2           # [-] (Monaghan & Kos 1999)
@@ -164,6 +173,13 @@ class SPHParameters:
             need(0.0 < self.shifting_free_surface_divergence < self.dim,
                  f"shifting_free_surface_divergence must lie in (0, {self.dim}) (div r is {self.dim} inside "
                  f"the fluid in {self.dim}D), got {self.shifting_free_surface_divergence!r}")
+        if self.wall_layer_count is not None:
+            need(isinstance(self.wall_layer_count, (int, np.integer)) and not isinstance(self.wall_layer_count, bool)
+                 and self.wall_layer_count >= 1,
+                 f"wall_layer_count must be a whole number of layers, at least 1 (None: a full kernel support, "
+                 f"{self.full_support_wall_layers}), got {self.wall_layer_count!r}")
+            object.__setattr__(self, "wall_layer_count", int(self.wall_layer_count))
+            self._warn_of_thin_walls()
         need(self.verlet_euler_every_steps >= 0, "verlet_euler_every_steps must be >= 0")
         need(0 < self.cfl_number <= 1, f"cfl_number must lie in (0, 1], got {self.cfl_number}")
         need(len(self.gravity_m_s2) == 3, "gravity_m_s2 has three components (x, y, z)")
@@ -197,10 +213,43 @@ class SPHParameters:
         return self.reference_density_kg_m3 * self.particle_spacing_m ** self.dim
 
     @property
-    def wall_layers(self) -> int:
+    def full_support_wall_layers(self) -> int:
         """Boundary layers needed so that a fluid particle at the wall sees a
-        full kernel support of wall (DBC leaks otherwise)."""
+        full kernel support of wall (DBC leaks otherwise): ceil(2h / dp)."""
         return int(math.ceil(self.support_radius_m / self.particle_spacing_m - 1e-9))
+
+    @property
+    def wall_layers(self) -> int:
+        """Layers of boundary particles the builder lays: wall_layer_count,
+        or a full kernel support."""
+        return self.wall_layer_count if self.wall_layer_count is not None else self.full_support_wall_layers
+
+    @property
+    def mdbc_wall_layers(self) -> int:
+        """Boundary layers within the support of a fluid particle resting one
+        spacing from the first layer, floor(2h / dp): mDBC walls as thin as
+        that held still water and a 3D dam break against a box at the
+        default h (2 layers in 2D, 3 in 3D; docs/validation.md)."""
+        return int(math.floor(self.support_radius_m / self.particle_spacing_m + 1e-9))
+
+    def _warn_of_thin_walls(self) -> None:
+        """Walls thinner than the wall treatment was shown to hold with. DBC
+        needs a kernel support (a dam break against a box at dp 0.05 m put 3
+        particles into two-layer walls by 1.5 s). mDBC walls thinner than
+        mdbc_wall_layers kept a dam break out, but still water settled past
+        their surface (hydrostatic3d with two layers: 420 particles, a
+        pressure error of 0.033; hydrostatic2d with one, 42 in 2 s)."""
+        count = self.wall_layer_count
+        if self.wall_treatment == WallTreatment.DBC and count < self.full_support_wall_layers:
+            warnings.warn(f"wall_layer_count = {count} with DBC walls: a fluid particle at a wall sees less than "
+                          f"a kernel support of wall ({self.full_support_wall_layers} layers) and can be pressed "
+                          f"through it; DBC walls need the full support, mDBC's (--wall mdbc) hold with "
+                          f"{self.mdbc_wall_layers}", ThinWallWarning, stacklevel=4)
+        elif self.wall_treatment == WallTreatment.MDBC and count < self.mdbc_wall_layers:
+            warnings.warn(f"wall_layer_count = {count} with mDBC walls: fewer layers than a fluid particle's "
+                          f"support reaches ({self.mdbc_wall_layers}); a dam break stayed out of such walls, "
+                          "but still water settled past their surface, its pressure 3-4 % of rho0 g H off",
+                          ThinWallWarning, stacklevel=4)
 
     def with_changes(self, **changes) -> "SPHParameters":
         return replace(self, **changes)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fsi.build.case import CaseBuilder
-from fsi.config import ConfigError, SPHParameters
+from fsi.config import ConfigError, SPHParameters, ThinWallWarning
 from fsi.sph.particles import SINGLE_ROUNDOFF, ParticleKind
 from fsi.sph.terms.eos import pressure
 
@@ -21,6 +21,41 @@ def test_walls_are_as_thick_as_the_kernel_support(dim, expected_layers):
     assert fluid[:, 0].min() == pytest.approx(0.025) and fluid[:, 2].max() == pytest.approx(0.475)
     assert case.fluid_count == (10 * 10 * (10 if dim == 3 else 1))
 
+
+
+@pytest.mark.parametrize("dim, layers", [(2, 2), (3, 3)])
+def test_a_wall_layer_count_lays_that_many_layers_in_tanks_and_the_guard_reads_them(dim, layers):
+    p = SPHParameters(dim=dim, particle_spacing_m=0.05, sound_speed_m_s=20.0, wall_treatment="mdbc",
+                      wall_layer_count=layers)
+    assert p.wall_layers == layers and p.full_support_wall_layers == layers + 1
+    y = 0.5 if dim == 3 else 0.0
+    case = CaseBuilder(p).add_fluid_block((0, 0, 0), (0.5, y, 0.5)).add_tank((0, 0, 0), (1.0, y, 0.6)).build("t")
+    wall = case.state.position[case.state.kind == ParticleKind.FIXED_BOUNDARY]
+    assert wall[:, 2].min() == pytest.approx(-(layers - 0.5) * 0.05)
+    assert wall[:, 0].max() == pytest.approx(1.0 + (layers - 0.5) * 0.05)
+    assert case.containers[0].wall_thickness_m == pytest.approx(layers * 0.05)
+
+
+@pytest.mark.parametrize("count", [0, -1, 1.5, True, "2"])
+def test_a_wall_layer_count_that_is_not_a_positive_whole_number_is_refused(count):
+    with pytest.raises(ConfigError, match="wall_layer_count must be a whole number of layers"):
+        SPHParameters(dim=3, particle_spacing_m=0.05, sound_speed_m_s=20.0, wall_layer_count=count)
+
+
+@pytest.mark.parametrize("dim, mdbc_layers", [(2, 2), (3, 3)])
+def test_walls_thinner_than_the_support_warn_under_dbc_and_thinner_than_one_layer_less_under_mdbc(dim, mdbc_layers):
+    def parameters(**changes):
+        return SPHParameters(dim=dim, particle_spacing_m=0.05, sound_speed_m_s=20.0, **changes)
+    assert parameters().mdbc_wall_layers == mdbc_layers == parameters().full_support_wall_layers - 1
+    with pytest.warns(ThinWallWarning, match="DBC walls need the full support"):
+        parameters(wall_layer_count=mdbc_layers)
+    with pytest.warns(ThinWallWarning, match=f"fewer layers than a fluid particle's support reaches \\({mdbc_layers}\\)"):
+        parameters(wall_treatment="mdbc", wall_layer_count=mdbc_layers - 1)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parameters(wall_treatment="mdbc", wall_layer_count=mdbc_layers)
+        parameters(wall_layer_count=mdbc_layers + 1)
 
 def test_hydrostatic_start_matches_rho0_g_depth():
     p = SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0)

@@ -273,3 +273,18 @@ def test_a_wet_face_that_is_not_a_face_is_refused():
     builder = CaseBuilder(SPHParameters(dim=2, particle_spacing_m=0.02, sound_speed_m_s=20.0, wall_treatment="mdbc"))
     with pytest.raises(ConfigError, match="wet_faces names faces of the block among"):
         builder.add_boundary_block((0, 0, 0), (0.06, 0, 0.5), wet_faces=("+y",))
+
+
+def test_still_water_stays_out_of_mdbc_walls_two_layers_deep_and_sinks_into_one():
+    """hydrostatic2d at dp 0.05 m for 2 s with the tank's walls two layers
+    deep holds (DBC needs three in 2D); one layer lets the water sink in
+    (measured: 42 particles below or beside the tank by 2 s), which is why
+    SPHParameters warns below two (mdbc_wall_layers)."""
+    from fsi.config import ThinWallWarning
+    from fsi.validation import get_case
+    two = get_case("hydrostatic2d", wall_treatment="mdbc", wall_layer_count=2).run(dp=0.05, end_time_s=2.0)
+    assert two.metrics["leaked"] == 0
+    assert two.metrics["pressure_error"] < 0.02
+    with pytest.warns(ThinWallWarning, match="still water settled past their surface"):
+        one = get_case("hydrostatic2d", wall_treatment="mdbc", wall_layer_count=1).run(dp=0.05, end_time_s=2.0)
+    assert one.metrics["leaked"] > 0

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fsi.build.case import CaseBuilder
-from fsi.config import SPHParameters
+from fsi.config import SPHParameters, ThinWallWarning
 from fsi.sph.guards import fluid_inside_walls
 from fsi.sph.neighbors import CellList
 from fsi.sph.particles import ParticleKind
@@ -49,6 +49,20 @@ def test_fluid_inside_a_fixed_block_is_found_as_leaked():
     s.position[fluid[1]] = (0.49, 0.3, 0.2)                            # beside its face: not a leak
     assert set(fluid_inside_walls(s, case.containers, 0.05, 3)) == {s.identity[fluid[0]]}
 
+
+
+def test_fluid_against_a_tanks_outer_face_has_not_leaked_and_fluid_deeper_in_has():
+    """Water that overtopped runs down a wall's outside: touching its outer
+    face (within dp/2) is not a leak, as touching an inner face is not."""
+    case = _tank_with_block()
+    s, dp = case.state, 0.05
+    outer_x, outer_z = 1.0 + 4 * dp, -4 * dp                            # four layers below and beside the tank
+    fluid = np.flatnonzero(s.kind == ParticleKind.FLUID)[:4]
+    s.position[fluid[0]] = (outer_x - 0.3 * dp, 0.3, 0.2)              # on the far wall's outside
+    s.position[fluid[1]] = (outer_x - 0.7 * dp, 0.3, 0.2)              # into it from there
+    s.position[fluid[2]] = (0.8, 0.3, outer_z + 0.3 * dp)               # under the floor
+    s.position[fluid[3]] = (0.8, 0.3, outer_z + 0.7 * dp)               # into the floor from below
+    assert set(fluid_inside_walls(s, case.containers, dp, 3)) == {s.identity[fluid[1]], s.identity[fluid[3]]}
 
 def _one_particle_over_the_floor(height_dp, vertical_speed, no_penetration=True):
     """A fluid block resting on a tank's floor, its first layer lowered to
@@ -118,11 +132,32 @@ def test_without_the_no_penetration_correction_the_same_run_leaks():
     assert record.leaked_fluid > 0
 
 
+def test_mdbc_walls_two_layers_deep_keep_the_same_dam_break_out():
+    """The tank's walls two layers deep (DBC needs four), free slip (the
+    slip mode that leaked): the impact on the box, the run-up on the far
+    wall and the wave back, 1.5 s, nothing inside a wall or out of the
+    domain (no slip too, and both at dp 0.017 and 0.03 m: docs/validation.md)."""
+    with pytest.warns(ThinWallWarning, match="still water settled past their surface"):   # a 3D tank takes 3
+        record = DamBreakBox3D(wall_treatment="mdbc", mdbc_slip="free_slip", wall_layer_count=2).run(
+            dp=0.05, end_time_s=1.5)
+    assert record.leaked_fluid == 0
+    assert record.removed_fluid == 0
+
+
+def test_dbc_walls_two_layers_deep_let_the_same_dam_break_through():
+    """The control of the test above (measured: 3 fluid particles inside
+    the walls by 1.5 s; one layer, 13 by 0.6 s)."""
+    with pytest.warns(ThinWallWarning, match="DBC walls need the full support"):
+        record = DamBreakBox3D(wall_layer_count=2).run(dp=0.05, end_time_s=1.5)
+    assert record.leaked_fluid > 0
+
+
 class _Seen:
     """What the crest recorder reads of a simulation: its state and time."""
 
     def __init__(self, state):
         self.state, self.time_s = state, 0.0
+        self.leaked_identities: set[int] = set()
 
 
 def test_fluid_removed_after_crossing_the_crest_is_overtopping_and_any_other_escaped():
@@ -145,3 +180,26 @@ def test_fluid_removed_after_crossing_the_crest_is_overtopping_and_any_other_esc
     restored = CrestRecorder(lambda simulation: {}, interval_s=0.01, tank_m=tank, dp=dp)
     restored.restore_state(recorder.checkpoint_state())
     assert restored.removed_over_crest() == 1
+
+
+def test_water_found_in_a_wall_after_it_overtopped_is_told_from_a_leak():
+    """Water over the crest that runs down a wall's outside and is pressed
+    into it is overtopped_into_walls; fluid found in a wall from inside
+    the tank is leaked."""
+    from fsi.validation.dambreak_box3d import CrestRecorder
+    from fsi.sph.particles import ParticleState
+    tank = np.array([1.6, 0.67, 0.4])
+    position = np.array([[0.5, 0.3, 0.1], [1.65, 0.3, 0.41], [0.8, 0.3, 0.1]])
+    state = ParticleState.from_arrays(position, np.zeros((3, 3)), 1000.0, 1.0, ParticleKind.FLUID)
+    seen = _Seen(state)
+    recorder = CrestRecorder(lambda simulation: {}, interval_s=0.01, tank_m=tank, dp=0.05)
+    recorder(seen)
+    over, inside = int(state.identity[1]), int(state.identity[2])
+    state.position[1] = (1.66, 0.3, 0.3)                     # down the far wall's outside, into it
+    state.position[2] = (-0.04, 0.3, 0.1)                    # into the near wall from the tank
+    seen.leaked_identities = {over, inside}
+    recorder(seen)
+    assert recorder.leaked_after_overtopping == {over}
+    restored = CrestRecorder(lambda simulation: {}, interval_s=0.01, tank_m=tank, dp=0.05)
+    restored.restore_state(recorder.checkpoint_state())
+    assert restored.leaked_after_overtopping == {over} and restored.leaked == {over, inside}

@@ -12,7 +12,9 @@ mdbc --mdbc-slip free_slip`). The tank is open and as high as
 CaseDambreak's, 0.4 m: the run-up on the far wall can spill water over its
 crest, which then falls outside the tank and leaves the domain; that is
 overtopping, not a leak, and is reported as `overtopped_fluid` (the removed
-particles seen on or past the crest). Fluid cannot cross a wall without
+particles seen on or past the crest), and such water found inside a wall
+afterwards, pressed into it from outside, is `overtopped_into_walls`, not
+`leaked`. Fluid cannot cross a wall without
 being found in it: the guard looks every step, and a wall four particles
 thick takes many steps to cross. The force on the box and the water's
 height over the floor are reported.
@@ -97,14 +99,16 @@ class DamBreakBox3D(ValidationCase):
         force = force[np.isfinite(force)]          # the sample at t = 0 has no rates yet
         overtopped = recorder.removed_over_crest()
         escaped = max(summary.removed_fluid - overtopped, 0)
-        metrics = {"leaked": summary.leaked_fluid, "escaped_fluid": escaped, "removed_fluid": summary.removed_fluid,
-                   "overtopped_fluid": overtopped,
+        outside_in = len(recorder.leaked_after_overtopping)
+        leaked = summary.leaked_fluid - outside_in
+        metrics = {"leaked": leaked, "escaped_fluid": escaped, "removed_fluid": summary.removed_fluid,
+                   "overtopped_fluid": overtopped, "overtopped_into_walls": outside_in,
                    "peak_box_force_x_n": float(force.max()) if len(force) else float("nan"),
                    "peak_front_height_m": float(recorder.column("front_height_m").max())}
         reference = {"leaked": "0", "escaped_fluid": "0", "removed_fluid": "reported",
-                     "overtopped_fluid": "reported", "peak_box_force_x_n": "reported",
+                     "overtopped_fluid": "reported", "overtopped_into_walls": "reported", "peak_box_force_x_n": "reported",
                      "peak_front_height_m": "reported"}
-        return Verdict(metrics, reference, summary.leaked_fluid == 0 and escaped == 0)
+        return Verdict(metrics, reference, leaked == 0 and escaped == 0)
 
     def plot(self, case, recorder, path: Path) -> None:
         import matplotlib
@@ -128,7 +132,12 @@ class CrestRecorder(Recorder):
     past the tank walls' crest (horizontally outside the tank's inside, at
     most half a spacing below the crest), which were there at the start and
     which are there now, looked at every step, so that the removed ones that
-    overtopped are told from any other."""
+    overtopped are told from any other; and which of the fluid the guard
+    found inside a wall had been over the crest before: water that spilled
+    over and ran down a wall's outside, which has no mDBC surface of its
+    own (its particles mirror into the tank), and was pressed into it from
+    there (measured: 1 particle into the far wall's outside, three-layer
+    free-slip mDBC walls at dp 0.017 m)."""
 
     def __init__(self, measure, interval_s: float, tank_m: np.ndarray, dp: float):
         """tank_m: the inside's extent (3,) [m] from the origin."""
@@ -137,8 +146,16 @@ class CrestRecorder(Recorder):
         self.initial: set[int] = set()
         self.present: set[int] = set()
         self.over_crest: set[int] = set()
+        self.leaked: set[int] = set()
+        self.leaked_after_overtopping: set[int] = set()
 
     def __call__(self, simulation) -> None:
+        # inside a wall and on or past the crest exclude each other at one instant (the wall
+        # counts half a spacing below the crest): over_crest holds the earlier steps here
+        if len(simulation.leaked_identities) != len(self.leaked):
+            found = simulation.leaked_identities - self.leaked
+            self.leaked_after_overtopping.update(found & self.over_crest)
+            self.leaked |= found
         state = simulation.state
         fluid = state.fluid
         position, identity = state.position[fluid], state.identity[fluid]
@@ -157,9 +174,12 @@ class CrestRecorder(Recorder):
 
     def checkpoint_state(self) -> dict:
         return {**super().checkpoint_state(), "initial": sorted(self.initial), "present": sorted(self.present),
-                "over_crest": sorted(self.over_crest)}
+                "over_crest": sorted(self.over_crest), "leaked": sorted(self.leaked),
+                "leaked_after_overtopping": sorted(self.leaked_after_overtopping)}
 
     def restore_state(self, state: dict) -> None:
         super().restore_state(state)
         self.initial, self.present = set(state["initial"]), set(state["present"])
         self.over_crest = set(state["over_crest"])
+        self.leaked = set(state.get("leaked", ()))
+        self.leaked_after_overtopping = set(state.get("leaked_after_overtopping", ()))
