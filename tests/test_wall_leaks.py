@@ -50,20 +50,6 @@ def test_fluid_inside_a_fixed_block_is_found_as_leaked():
     assert set(fluid_inside_walls(s, case.containers, 0.05, 3)) == {s.identity[fluid[0]]}
 
 
-
-def test_fluid_against_a_tanks_outer_face_has_not_leaked_and_fluid_deeper_in_has():
-    """Water that overtopped runs down a wall's outside: touching its outer
-    face (within dp/2) is not a leak, as touching an inner face is not."""
-    case = _tank_with_block()
-    s, dp = case.state, 0.05
-    outer_x, outer_z = 1.0 + 4 * dp, -4 * dp                            # four layers below and beside the tank
-    fluid = np.flatnonzero(s.kind == ParticleKind.FLUID)[:4]
-    s.position[fluid[0]] = (outer_x - 0.3 * dp, 0.3, 0.2)              # on the far wall's outside
-    s.position[fluid[1]] = (outer_x - 0.7 * dp, 0.3, 0.2)              # into it from there
-    s.position[fluid[2]] = (0.8, 0.3, outer_z + 0.3 * dp)               # under the floor
-    s.position[fluid[3]] = (0.8, 0.3, outer_z + 0.7 * dp)               # into the floor from below
-    assert set(fluid_inside_walls(s, case.containers, dp, 3)) == {s.identity[fluid[1]], s.identity[fluid[3]]}
-
 def _one_particle_over_the_floor(height_dp, vertical_speed, no_penetration=True):
     """A fluid block resting on a tank's floor, its first layer lowered to
     height_dp over the wall's first layer and moving at vertical_speed."""

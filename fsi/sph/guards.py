@@ -101,18 +101,18 @@ class Container:
 
     def inside_walls(self, position: np.ndarray, dp: float, dim: int) -> np.ndarray:
         """Mask of the points deeper than half a spacing into the floor or a
-        side wall from any of its faces, and below the walls' crest: past
-        the first layer of wall particles, where no fluid particle can be
-        unless it is leaking through (water that overtops, on the crest or
-        running down a wall's outside, is not a leak)."""
+        side wall, or below the walls' crest: past the first layer of wall
+        particles, where no fluid particle can be unless it is leaking
+        through (above the crest, water that overtops is not a leak)."""
         return points_in_walls(position, [self], 0.5 * dp, dim)
 
 
 def points_in_walls(position: np.ndarray, containers, margin_m: float, dim: int) -> np.ndarray:
     """Mask of the points (M, 3) [m] in a container's walls: below their
-    top, within their outer faces and past an inner face, each by more
-    than margin_m [m]; a negative margin_m takes in the points closer than
-    |margin_m| to a face or the top from outside as well."""
+    top by more than margin_m [m], within their outer faces, and past an
+    inner face by more than margin_m; a negative margin_m takes in the
+    points closer than |margin_m| to an inner face or the top from outside
+    as well."""
     inside = np.empty(len(position), dtype=bool)
     _inside_walls_mask(np.ascontiguousarray(position, dtype=np.float64), container_table(containers), margin_m,
                        dim, inside)
@@ -167,7 +167,7 @@ def container_table(containers) -> np.ndarray:
 @njit(cache=True, inline="always")
 def _inside_walls(position, i, containers, c, margin, dim):
     """Container.inside_walls for point i and container row c: below the
-    walls' top, and past their inner faces and within their outer ones by margin;
+    walls' top, within their outer faces, and past the inner ones by margin;
     for a solid block, deeper than margin inside each of its faces."""
     if containers[c, 7] > 0.5:
         for d in range(3):
@@ -180,16 +180,13 @@ def _inside_walls(position, i, containers, c, margin, dim):
     # the walls' crest counts as a face: water that overtops and rests on it is not past the
     # crest's row of particles (measured: 10 particles on the far wall's crest, 0.05-0.2 dp below
     # its level, counted as leaked in dambreak_box3d with free-slip mDBC at dp 0.017 m)
-    if position[i, 2] > containers[c, 5] - margin or position[i, 2] < containers[c, 2] - t + margin:
+    if position[i, 2] > containers[c, 5] - margin or position[i, 2] < containers[c, 2] - t:
         return False
-    # the outer faces as the inner ones: water that overtopped and runs down a wall's outside
-    # touches it (measured: a particle 0.05 dp inside the far wall's outer face, falling, in
-    # dambreak_box3d with three-layer free-slip mDBC walls at dp 0.017 m) without being in it
     within = True
     past = position[i, 2] < containers[c, 2] - margin
     for d in range(0, 2 if dim == 3 else 1):
         x = position[i, d]
-        within = within and containers[c, d] - t + margin <= x <= containers[c, 3 + d] + t - margin
+        within = within and containers[c, d] - t <= x <= containers[c, 3 + d] + t
         past = past or x < containers[c, d] - margin or x > containers[c, 3 + d] + margin
     return within and past
 

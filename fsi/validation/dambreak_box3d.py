@@ -14,10 +14,10 @@ crest, which then falls outside the tank and leaves the domain; that is
 overtopping, not a leak, and is reported as `overtopped_fluid` (the removed
 particles seen on or past the crest), and such water found inside a wall
 afterwards, pressed into it from outside, is `overtopped_into_walls`, not
-`leaked`. Fluid cannot cross a wall without
-being found in it: the guard looks every step, and a wall four particles
-thick takes many steps to cross. The force on the box and the water's
-height over the floor are reported.
+`leaked`. Fluid cannot cross a wall without being found in it: the guard
+looks every step, and a wall (four particles thick by default, one at the
+thinnest) takes tens of steps to cross. The force on the box and the
+water's height over the floor are reported.
 """
 from __future__ import annotations
 
