@@ -227,9 +227,10 @@ class SPHParameters:
     @property
     def mdbc_wall_layers(self) -> int:
         """Boundary layers within the support of a fluid particle resting one
-        spacing from the first layer, floor(2h / dp): mDBC walls as thin as
-        that held still water and a 3D dam break against a box at the
-        default h (2 layers in 2D, 3 in 3D; docs/validation.md)."""
+        spacing from the first layer, floor(2h / dp): at the default h, 2
+        layers in 2D and 3 in 3D. mDBC walls that thin held still water in
+        both (hydrostatic2d, hydrostatic3d) and, in 3D, a dam break against
+        a box; a 2D dam break is not measured (docs/validation.md)."""
         return int(math.floor(self.support_radius_m / self.particle_spacing_m + 1e-9))
 
     def _warn_of_thin_walls(self) -> None:
